@@ -1,0 +1,170 @@
+"""Airport dust environments: C_p(airport, season, height) and the season calendar.
+
+Profiles are heights above the airport; no dose above the profile top
+(6000 m in the paper, Sec. 2.3). See ``config/environments.yaml`` for the
+provenance of the shipped proxy profiles.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .configio import ConfigReader, load_yaml, package_config_dir
+from .errors import HpcFoulError, check_choice
+
+__all__ = [
+    'SEASONS',
+    'AirportEnvironment',
+    'EnvironmentSet',
+    'default_environments',
+    'load_environments',
+    'season_from_stamp_ns',
+    'season_index',
+]
+
+SEASONS: tuple[str, ...] = ('DJF', 'MAM', 'JJA', 'SON')
+UG_M3 = 1e-9  # 1 ug/m^3 in kg/m^3
+_MONTH_SEASON = (0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3, 0)  # Jan..Dec -> DJF, MAM, JJA, SON
+
+
+def season_index(season: str) -> int:
+    """Index of a meteorological season name in :data:`SEASONS`."""
+    return SEASONS.index(check_choice('season', season, SEASONS))
+
+
+def season_from_stamp_ns(stamp_ns: int) -> str:
+    """Meteorological season of the UTC date of a time stamp [ns since the Unix epoch]."""
+    when = _dt.datetime.fromtimestamp(stamp_ns / 1e9, tz=_dt.timezone.utc)
+    return SEASONS[_MONTH_SEASON[when.month - 1]]
+
+
+@dataclass(frozen=True)
+class AirportEnvironment:
+    """One airport's seasonal concentration profiles and taxi times.
+
+    Attributes
+    ----------
+    code : str
+        Airport code used in config and on the command line.
+    name : str
+        Descriptive name.
+    taxi_out_s, taxi_in_s : float
+        Taxi durations [s] (Table flight_profile: airport-specific).
+    heights_m : numpy.ndarray
+        Profile knots, heights above the airport [m], increasing, first 0.
+    concentration_kg_m3 : numpy.ndarray
+        Shape (4, len(heights_m)): mass concentration per season [kg/m^3]; linear
+        between knots, zero above the last knot.
+    """
+
+    code: str
+    name: str
+    taxi_out_s: float
+    taxi_in_s: float
+    heights_m: np.ndarray
+    concentration_kg_m3: np.ndarray
+
+    @property
+    def top_m(self) -> float:
+        """Profile top [m above the airport]; no dust above it."""
+        return float(self.heights_m[-1])
+
+    def concentration(self, season: str | int, height_m: ArrayLike) -> np.ndarray:
+        """C_p(a, s, z) [kg/m^3] at ``height_m`` [m above the airport]."""
+        s = season if isinstance(season, (int, np.integer)) else season_index(season)
+        h = np.asarray(height_m, dtype=float)
+        c = np.interp(h, self.heights_m, self.concentration_kg_m3[s])
+        return np.where(h > self.top_m, 0.0, c)
+
+    def layer_mean_ug_m3(self, season: str, top_m: float = 1000.0, points: int = 2001) -> float:
+        """Height-averaged concentration over 0..top_m [ug/m^3]."""
+        h = np.linspace(0.0, top_m, points)
+        return float(np.trapezoid(self.concentration(season, h), h) / top_m / UG_M3)
+
+    def annual_geometric_mean_ug_m3(self, top_m: float = 1000.0) -> float:
+        """Geometric mean over the four seasons of each 0..top_m mean [ug/m^3] (DESIGN.md s.3)."""
+        means = [self.layer_mean_ug_m3(s, top_m) for s in SEASONS]
+        return float(np.exp(np.mean(np.log(means))))
+
+
+@dataclass(frozen=True)
+class EnvironmentSet:
+    """All configured airports, by code."""
+
+    airports: dict[str, AirportEnvironment]
+    source: str = ''
+
+    def __getitem__(self, code: str) -> AirportEnvironment:
+        return self.airports[check_choice('airport', code, sorted(self.airports))]
+
+    def codes(self) -> list[str]:
+        return sorted(self.airports)
+
+
+def _tabulated(r: ConfigReader) -> tuple[np.ndarray, np.ndarray]:
+    heights = np.asarray(r.numbers('heights_m', None, 0.0, 20000.0))
+    if heights.size < 2 or heights[0] != 0.0 or np.any(np.diff(heights) <= 0):
+        raise HpcFoulError(f'{r.source}: {r.path("heights_m")}: expected at least 2 strictly '
+                           'increasing heights starting at 0 m')
+    conc = r.section('concentration_ug_m3')
+    if conc.has('all'):
+        row = conc.numbers('all', heights.size, 0.0, 1e6)
+        table = np.tile(row, (4, 1))
+    else:
+        table = np.array([conc.numbers(s, heights.size, 0.0, 1e6) for s in SEASONS])
+    return heights, table * UG_M3
+
+
+def _exponential(r: ConfigReader) -> tuple[np.ndarray, np.ndarray]:
+    ground = r.number('ground_ug_m3', 0.0, 1e6)
+    scale = r.number('scale_height_m', 0.0, 1e5, low_inclusive=False)
+    top = r.number('top_m', 0.0, 20000.0, low_inclusive=False)
+    heights = np.linspace(0.0, top, int(top // 25.0) + 1)
+    row = ground * np.exp(-heights / scale)
+    return heights, np.tile(row, (4, 1)) * UG_M3
+
+
+def load_environments(path: str | Path | None = None) -> EnvironmentSet:
+    """Load ``environments.yaml`` (default: the shipped proxy profiles)."""
+    p = Path(path) if path is not None else package_config_dir() / 'environments.yaml'
+    root = ConfigReader(load_yaml(p), str(p))
+    airports = {}
+    section = root.section('airports')
+    for code in section.data:
+        a = section.section(str(code))
+        prof = a.section('profile')
+        kind = prof.text('type')
+        if kind == 'tabulated':
+            heights, table = _tabulated(prof)
+        elif kind == 'exponential':
+            heights, table = _exponential(prof)
+        else:
+            raise HpcFoulError(f'{p}: {prof.path("type")}: {kind!r} is not one of '
+                               'tabulated, exponential')
+        airports[str(code)] = AirportEnvironment(
+            code=str(code),
+            name=a.text('name'),
+            taxi_out_s=a.number('taxi_out_s', 0.0, 7200.0),
+            taxi_in_s=a.number('taxi_in_s', 0.0, 7200.0),
+            heights_m=heights,
+            concentration_kg_m3=table,
+        )
+    if not airports:
+        raise HpcFoulError(f'{p}: airports: expected at least one airport')
+    return EnvironmentSet(airports=airports, source=str(p))
+
+
+_DEFAULT: EnvironmentSet | None = None
+
+
+def default_environments() -> EnvironmentSet:
+    """The shipped proxy environments (loaded once)."""
+    global _DEFAULT
+    if _DEFAULT is None:
+        _DEFAULT = load_environments()
+    return _DEFAULT

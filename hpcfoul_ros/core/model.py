@@ -1,0 +1,229 @@
+"""The chain model: Layers 2-4 on a deposition state, for one engine or many.
+
+:class:`ChainModel` holds one parameter set with its precomputed constants and
+advances state arrays of shape (engines, 4) by one flight per call.
+:class:`EngineState` is one engine's state as plain, serialisable data and
+:class:`HpcFoulingModel` advances it flight by flight (what the node, replay
+and the CLI use).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .bridge import correction_factors, deterioration_driver
+from .deposition import DepositionConstants, deposition_step, normalised_deposition
+from .errors import HpcFoulError, check_finite_array, check_range
+from .parameters import EngineParameters, default_engine
+from .stacking import fouled_coefficients, stack
+
+__all__ = ['ChainModel', 'EngineState', 'FlightResult', 'HpcFoulingModel', 'Performance']
+
+MG = 1e-6  # kg per mg
+N_STAGES = 4
+
+
+@dataclass(frozen=True)
+class Performance:
+    """Layers 2-4 read-out of a deposition state (arrays over leading engine axes)."""
+
+    f: np.ndarray  # normalised deposition, (..., 4)
+    d: np.ndarray  # deterioration driver, (..., 4)
+    eta_hpc: np.ndarray  # overall fouled isentropic efficiency, (...)
+    delta_eta: np.ndarray  # eta_hpc - eta_clean (<= 0), (...)
+    d_overall: np.ndarray  # delta_eta / delta_eta_inf in [0, 1], (...)
+
+
+class ChainModel:
+    """Layers 2-4 for one engine parameter set, vectorised over engines."""
+
+    def __init__(self, engine: EngineParameters | None = None) -> None:
+        self.engine = engine or default_engine()
+        self.constants = DepositionConstants.from_parameters(self.engine.deposition)
+        ref = self.engine.clean
+        self.eta_clean = ref.eta_clean
+        self.delta_eta_inf = ref.delta_eta_inf
+
+    def performance(self, stator_kg: np.ndarray, rotor_kg: np.ndarray) -> Performance:
+        """f, d, overall efficiency and normalised deterioration of a state."""
+        f = normalised_deposition(self.constants, stator_kg, rotor_kg)
+        d = deterioration_driver(f, self.engine.bridge.exponent)
+        chi_e, chi_z = correction_factors(self.engine.deterioration, d)
+        zeta, psi, _ = fouled_coefficients(self.engine.stacking, chi_e, chi_z)
+        eta = stack(self.engine.stacking, zeta, psi).eta_hpc
+        delta = eta - self.eta_clean
+        return Performance(f, d, eta, delta, delta / self.delta_eta_inf)
+
+    def step(self, stator_kg: np.ndarray, rotor_kg: np.ndarray, dose_kg: np.ndarray):
+        """One flight for every engine (Layer 2); see :func:`deposition_step`."""
+        return deposition_step(self.constants, stator_kg, rotor_kg, dose_kg)
+
+    def run(self, doses_kg: np.ndarray, stator_kg: np.ndarray | None = None,
+            rotor_kg: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Apply a dose sequence to each engine and record every flight.
+
+        Parameters
+        ----------
+        doses_kg : numpy.ndarray
+            Shape (E, N): engine e's inlet dose on flight n [kg].
+
+        Returns
+        -------
+        dict
+            ``stator_kg``, ``rotor_kg`` (E, N, 4) per blade; ``exit_kg`` (E, N);
+            ``eta_hpc``, ``delta_eta``, ``d_overall`` (E, N); ``f`` (E, N, 4).
+        """
+        doses = np.atleast_2d(np.asarray(doses_kg, dtype=float))
+        n_eng, n_fl = doses.shape
+        s = np.zeros((n_eng, N_STAGES)) if stator_kg is None else np.array(stator_kg, float)
+        r = np.zeros((n_eng, N_STAGES)) if rotor_kg is None else np.array(rotor_kg, float)
+        hist_s = np.empty((n_eng, n_fl, N_STAGES))
+        hist_r = np.empty_like(hist_s)
+        exit_kg = np.empty((n_eng, n_fl))
+        for n in range(n_fl):
+            st = self.step(s, r, doses[:, n])
+            s, r = st.stator_kg, st.rotor_kg
+            hist_s[:, n] = s
+            hist_r[:, n] = r
+            exit_kg[:, n] = st.exit_kg
+        perf = self.performance(hist_s, hist_r)
+        return {'stator_kg': hist_s, 'rotor_kg': hist_r, 'exit_kg': exit_kg,
+                'eta_hpc': perf.eta_hpc, 'delta_eta': perf.delta_eta,
+                'd_overall': perf.d_overall, 'f': perf.f, 'd': perf.d}
+
+
+@dataclass(frozen=True)
+class FlightResult:
+    """One applied flight (cycle) and the state it left."""
+
+    cycle: int
+    dose_mg: float
+    exit_dose_mg: float
+    stator_mg: tuple[float, ...]  # per blade
+    rotor_mg: tuple[float, ...]  # per blade
+    f: tuple[float, ...]
+    d: tuple[float, ...]
+    eta_hpc: float
+    delta_eta: float
+    d_overall: float
+
+
+@dataclass
+class EngineState:
+    """One engine's fouling state as plain data (what the state file stores).
+
+    Masses per blade [kg]; doses [kg]. ``captured_kg`` + ``exit_dose_kg`` equals
+    ``inlet_dose_kg`` (mass conservation) less what washes removed.
+    """
+
+    cycles: int = 0
+    stator_kg: list[float] = field(default_factory=lambda: [0.0] * N_STAGES)
+    rotor_kg: list[float] = field(default_factory=lambda: [0.0] * N_STAGES)
+    inlet_dose_kg: float = 0.0
+    exit_dose_kg: float = 0.0
+    washed_kg: float = 0.0
+    washes: list[dict[str, Any]] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {'cycles': self.cycles, 'stator_kg': list(self.stator_kg),
+                'rotor_kg': list(self.rotor_kg), 'inlet_dose_kg': self.inlet_dose_kg,
+                'exit_dose_kg': self.exit_dose_kg, 'washed_kg': self.washed_kg,
+                'washes': [dict(w) for w in self.washes]}
+
+    @classmethod
+    def from_dict(cls, data: Any, model: ChainModel | None = None) -> EngineState:
+        """Validate and build a state; ``model`` bounds the masses by saturation."""
+        if not isinstance(data, dict):
+            raise HpcFoulError('engine state: expected a mapping')
+        try:
+            cycles = data['cycles']
+            stator = check_finite_array('engine state.stator_kg', data['stator_kg'], 0.0)
+            rotor = check_finite_array('engine state.rotor_kg', data['rotor_kg'], 0.0)
+            inlet = check_range('engine state.inlet_dose_kg', data['inlet_dose_kg'], 0.0)
+            exit_ = check_range('engine state.exit_dose_kg', data['exit_dose_kg'], 0.0)
+            washed = check_range('engine state.washed_kg', data.get('washed_kg', 0.0), 0.0)
+            washes = data.get('washes', [])
+        except KeyError as err:
+            raise HpcFoulError(f'engine state: missing field {err.args[0]}') from err
+        if isinstance(cycles, bool) or not isinstance(cycles, int) or cycles < 0:
+            raise HpcFoulError(f'engine state.cycles: expected an integer >= 0, got {cycles!r}')
+        if stator.shape != (N_STAGES,) or rotor.shape != (N_STAGES,):
+            raise HpcFoulError(f'engine state.stator_kg/rotor_kg: expected {N_STAGES} values each')
+        if model is not None:
+            k = model.constants
+            tol = 1e-9
+            if np.any(stator > k.stator_saturation_kg * (1 + tol)) or np.any(
+                    rotor > k.rotor_saturation_kg * (1 + tol)):
+                raise HpcFoulError('engine state: a blade mass exceeds its saturation mass '
+                                   'M_inf (Table depcap)')
+        if not isinstance(washes, list):
+            raise HpcFoulError('engine state.washes: expected a list')
+        return cls(cycles, stator.tolist(), rotor.tolist(), inlet, exit_, washed,
+                   [dict(w) for w in washes])
+
+
+class HpcFoulingModel:
+    """One engine: apply flights and washes to an :class:`EngineState`."""
+
+    def __init__(self, engine: EngineParameters | None = None,
+                 state: EngineState | None = None, chain: ChainModel | None = None) -> None:
+        self.chain = chain or ChainModel(engine)
+        self.state = state or EngineState()
+
+    @property
+    def engine(self) -> EngineParameters:
+        return self.chain.engine
+
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return (np.asarray([self.state.stator_kg], float), np.asarray([self.state.rotor_kg], float))
+
+    def performance(self) -> Performance:
+        s, r = self._arrays()
+        p = self.chain.performance(s, r)
+        return Performance(p.f[0], p.d[0], p.eta_hpc[0], p.delta_eta[0], p.d_overall[0])
+
+    def result(self, dose_mg: float = 0.0, exit_dose_mg: float = 0.0) -> FlightResult:
+        """The current state as a :class:`FlightResult` for the last cycle."""
+        p = self.performance()
+        return FlightResult(
+            self.state.cycles, dose_mg, exit_dose_mg,
+            tuple(x / MG for x in self.state.stator_kg), tuple(x / MG for x in self.state.rotor_kg),
+            tuple(map(float, p.f)), tuple(map(float, p.d)), float(p.eta_hpc),
+            float(p.delta_eta), float(p.d_overall))
+
+    def advance(self, dose_mg: float) -> FlightResult:
+        """Apply one flight with HPC inlet dose ``dose_mg`` [mg]; the state is kept on error."""
+        dose_mg = check_range('dose_mg', dose_mg, 0.0)
+        s, r = self._arrays()
+        st = self.chain.step(s, r, np.array([dose_mg * MG]))
+        self.state.stator_kg = st.stator_kg[0].tolist()
+        self.state.rotor_kg = st.rotor_kg[0].tolist()
+        self.state.cycles += 1
+        self.state.inlet_dose_kg += dose_mg * MG
+        self.state.exit_dose_kg += float(st.exit_kg[0])
+        return self.result(dose_mg, float(st.exit_kg[0]) / MG)
+
+    def captured_kg(self) -> float:
+        """Total mass on all blades of the four stages [kg]."""
+        k = self.chain.constants
+        return float(np.sum(k.stator_count * np.asarray(self.state.stator_kg))
+                     + np.sum(k.rotor_count * np.asarray(self.state.rotor_kg)))
+
+    def wash(self, recovery_fraction: float = 1.0, stamp_ns: int | None = None) -> float:
+        """Remove ``recovery_fraction`` of every blade's deposit; returns the mass removed [kg]."""
+        frac = check_range('wash_recovery_fraction', recovery_fraction, 0.0, 1.0)
+        before = self.captured_kg()
+        keep = 1.0 - frac
+        self.state.stator_kg = [m * keep for m in self.state.stator_kg]
+        self.state.rotor_kg = [m * keep for m in self.state.rotor_kg]
+        removed = before - self.captured_kg()
+        self.state.washed_kg += removed
+        entry: dict[str, Any] = {'cycle': self.state.cycles, 'recovery_fraction': frac,
+                                 'removed_mg': removed / MG}
+        if stamp_ns is not None:
+            entry['stamp_ns'] = int(stamp_ns)
+        self.state.washes.append(entry)
+        return removed
