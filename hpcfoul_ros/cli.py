@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib
 import json
 import math
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -34,14 +35,9 @@ REFERENCE_MILESTONES = {
     'Sallee (1978)': {'N25': 136, 'N50': 327, 'N75': 653, 'N90': 1085},
 }
 
-COMMANDS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {}
-
-
-def command(name: str):
-    def deco(fn):
-        COMMANDS[name] = fn
-        return fn
-    return deco
+# Modules adding subcommands: each defines ``register(sub, common)`` that adds its
+# parsers with ``set_defaults(func=...)``; ``func(args)`` returns the JSON object.
+PLUGIN_MODULES = ('hpcfoul_ros.cli_research', 'hpcfoul_ros.cli_bags', 'hpcfoul_ros.cli_fleet')
 
 
 class Context:
@@ -70,7 +66,6 @@ def _jsonable(obj: Any) -> Any:
     return obj
 
 
-@command('baseline')
 def cmd_baseline(args: argparse.Namespace) -> dict[str, Any]:
     ctx = Context(args)
     e = ctx.engine
@@ -158,7 +153,6 @@ def chain_table(chain: ChainModel, doses_mg: np.ndarray) -> dict[str, np.ndarray
     return cols
 
 
-@command('chain')
 def cmd_chain(args: argparse.Namespace) -> dict[str, Any]:
     doses = read_dose_csv(args.doses)
     ctx = Context(args)
@@ -193,7 +187,6 @@ def cmd_chain(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
-@command('dose')
 def cmd_dose(args: argparse.Namespace) -> dict[str, Any]:
     ctx = Context(args)
     env = ctx.environments[args.airport]
@@ -213,7 +206,6 @@ def _season(value: str) -> str:
     return value
 
 
-@command('milestones')
 def cmd_milestones(args: argparse.Namespace) -> dict[str, Any]:
     ctx = Context(args)
     doses = season_doses_mg(ctx.engine, ctx.environments, args.airport, ctx.profile, ctx.flow)
@@ -255,21 +247,33 @@ def build_parser() -> argparse.ArgumentParser:
                                               'total_flow_kg_s (default: surrogate)')
     parser = argparse.ArgumentParser(prog='hpcfoul', description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest='command', required=True)
-    sub.add_parser('baseline', parents=[common], help='clean baseline and asymptotic loss')
+    p = sub.add_parser('baseline', parents=[common], help='clean baseline and asymptotic loss')
+    p.set_defaults(func=cmd_baseline)
     p = sub.add_parser('chain', parents=[common], help='Layers 2-4 on a per-flight dose CSV')
+    p.set_defaults(func=cmd_chain)
     p.add_argument('--doses', required=True, help='CSV with header dose_mg, one flight per row')
     p.add_argument('--out', help='write the per-flight table to this CSV')
     p = sub.add_parser('dose', parents=[common], help='per-flight dose of one return flight')
+    p.set_defaults(func=cmd_dose)
     p.add_argument('--airport', required=True)
     p.add_argument('--season', required=True, help='DJF, MAM, JJA or SON')
     p.add_argument('--sample-period', type=float, default=1.0, help='profile sampling [s]')
     p = sub.add_parser('milestones', parents=[common], help='N25..N90 for an airport')
+    p.set_defaults(func=cmd_milestones)
     p.add_argument('--airport', required=True)
     g = p.add_mutually_exclusive_group()
     g.add_argument('--annualised', action='store_true', help='geometric mean of the four '
                                                             'season windows (default)')
     g.add_argument('--season', help='every flight in this season')
     p.add_argument('--flights-per-season', type=int, default=360)
+    for name in PLUGIN_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as err:
+            if err.name != name:
+                raise
+            continue
+        module.register(sub, common)
     return parser
 
 
@@ -277,7 +281,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        out = COMMANDS[args.command](args)
+        out = args.func(args)
     except HpcFoulError as err:
         print(f'hpcfoul {args.command}: error: {err}', file=sys.stderr)
         return 2

@@ -113,7 +113,7 @@ class ConfigReader:
 
     def integers(self, key: str, length: int, low: int, high: int) -> tuple[int, ...]:
         vals = self.numbers(key, length, low, high)
-        for i, (v, r) in enumerate(zip(vals, self.raw(key))):
+        for i, r in enumerate(self.raw(key)):
             if isinstance(r, bool) or not isinstance(r, int):
                 raise HpcFoulError(f'{self._where(key)}[{i}]: expected an integer, got {r!r}')
         return tuple(int(v) for v in vals)

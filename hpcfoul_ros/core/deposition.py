@@ -93,8 +93,9 @@ def deposition_step(k: DepositionConstants, stator_kg: np.ndarray, rotor_kg: np.
         ns = k.stator_count[j]
         m_s = stator_kg[..., j]
         ms_inf = k.stator_saturation_kg[j]
-        raw = ms_inf - (ms_inf - m_s) * np.exp(-c / k.kernel_scale_kg[j])
-        d_s = np.clip(ns * (raw - m_s), 0.0, c)
+        # Eq. (stator) minus the previous mass: raw - m = (M - m)(1 - exp(-C / n tau)),
+        # written with expm1 so small increments keep full precision.
+        d_s = np.clip(ns * (ms_inf - m_s) * -np.expm1(-c / k.kernel_scale_kg[j]), 0.0, c)
         m_s_new = m_s + d_s / ns
         c -= d_s
         nr = k.rotor_count[j]

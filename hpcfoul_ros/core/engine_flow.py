@@ -15,8 +15,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.interpolate import RegularGridInterpolator
 
-from .atmosphere import (SEA_LEVEL_PRESSURE, SEA_LEVEL_TEMPERATURE, isa_pressure,
-                         isa_temperature, total_pressure, total_temperature)
+from .atmosphere import (
+    SEA_LEVEL_PRESSURE,
+    SEA_LEVEL_TEMPERATURE,
+    isa_pressure,
+    isa_temperature,
+    total_pressure,
+    total_temperature,
+)
 from .errors import HpcFoulError
 from .parameters import MassFlowSurrogateParameters
 

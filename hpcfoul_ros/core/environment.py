@@ -39,7 +39,7 @@ def season_index(season: str) -> int:
 
 def season_from_stamp_ns(stamp_ns: int) -> str:
     """Meteorological season of the UTC date of a time stamp [ns since the Unix epoch]."""
-    when = _dt.datetime.fromtimestamp(stamp_ns / 1e9, tz=_dt.timezone.utc)
+    when = _dt.datetime.fromtimestamp(stamp_ns / 1e9, tz=_dt.UTC)
     return SEASONS[_MONTH_SEASON[when.month - 1]]
 
 

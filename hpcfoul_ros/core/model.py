@@ -178,7 +178,8 @@ class HpcFoulingModel:
         return self.chain.engine
 
     def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return (np.asarray([self.state.stator_kg], float), np.asarray([self.state.rotor_kg], float))
+        return (np.asarray([self.state.stator_kg], float),
+                np.asarray([self.state.rotor_kg], float))
 
     def performance(self) -> Performance:
         s, r = self._arrays()
@@ -190,7 +191,8 @@ class HpcFoulingModel:
         p = self.performance()
         return FlightResult(
             self.state.cycles, dose_mg, exit_dose_mg,
-            tuple(x / MG for x in self.state.stator_kg), tuple(x / MG for x in self.state.rotor_kg),
+            tuple(x / MG for x in self.state.stator_kg),
+            tuple(x / MG for x in self.state.rotor_kg),
             tuple(map(float, p.f)), tuple(map(float, p.d)), float(p.eta_hpc),
             float(p.delta_eta), float(p.d_overall))
 

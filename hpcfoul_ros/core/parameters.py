@@ -93,7 +93,10 @@ class DepositionParameters:
 
     @property
     def model_saturation_kg(self) -> np.ndarray:
-        """M_inf,j^model = n_s M_s + n_r min(gamma_rs M_s, M_r), stage total [kg] (Eq. fprogress)."""
+        """M_inf,j^model = n_s M_s + n_r min(gamma_rs M_s, M_r), stage total [kg].
+
+        Eq. (fprogress) in the paper.
+        """
         ms = self.stator_saturation_kg
         return (np.asarray(self.stator_count) * ms + np.asarray(self.rotor_count)
                 * np.minimum(self.rotor_stator_ratio * ms, self.rotor_saturation_kg))
@@ -108,7 +111,7 @@ class BridgeParameters:
 
 @dataclass(frozen=True)
 class DeteriorationParameters:
-    """Asymptotic correction factors with the linear spatial model (Eqs. chi_spatial, Table chi)."""
+    """Asymptotic correction factors, linear spatial model (Eqs. chi_spatial, Table chi)."""
 
     fouled_stages: int = 4
     chi_eta_inf_stage1: float = 1.093
@@ -162,7 +165,7 @@ class StackingBaseline:
 
 @dataclass(frozen=True)
 class MassFlowSurrogateParameters:
-    """Corrected-flow surrogate for the engine deck (DESIGN.md s.3; anchored to Table engine_params)."""
+    """Corrected-flow surrogate for the engine deck (DESIGN.md s.3, Table engine_params)."""
 
     reference_total_flow_kg_s: float = 341.0
     reference_n1_pct: float = 92.0

@@ -174,6 +174,6 @@ def validate_dose_sequence(doses_mg: Sequence[float]) -> np.ndarray:
     bad = ~np.isfinite(arr) | (arr < 0)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise HpcFoulError(f'dose_mg: row {i + 1} = {arr[i]!r} is outside the valid range '
+        raise HpcFoulError(f'dose_mg: row {i + 1} = {float(arr[i])!r} is outside the valid range '
                            '[0, inf) (finite)')
     return arr
