@@ -46,6 +46,16 @@ class Context:
     def __init__(self, args: argparse.Namespace) -> None:
         self.engine = load_engine(args.engine)
         self.environments = load_environments(args.environments)
+        if getattr(args, 'profile', None):  # a user's CSV / CAMS-style NetCDF profile
+            from .core.profile_io import environments_with_profile
+            if not args.profile_airport:
+                raise HpcFoulError('--profile: also give --profile-airport CODE (the airport '
+                                   'whose profile it replaces or adds)')
+            taxi = args.profile_taxi or (None, None)
+            loc = args.profile_location or (None, None)
+            self.environments = environments_with_profile(
+                self.environments, args.profile, args.profile_airport, taxi_out_s=taxi[0],
+                taxi_in_s=taxi[1], latitude=loc[0], longitude=loc[1])
         self.profile = load_flight_profile(args.flight_profile)
         self.flow = load_mass_flow(args.engine_deck, self.engine.mass_flow)
         self.chain = ChainModel(self.engine)
@@ -245,6 +255,13 @@ def build_parser() -> argparse.ArgumentParser:
                                                  'flight_profile)')
     common.add_argument('--engine-deck', help='engine deck CSV altitude_m,mach,n1_pct,'
                                               'total_flow_kg_s (default: surrogate)')
+    common.add_argument('--profile', help='dust profile file for --profile-airport: CSV '
+                        'height_m,season,concentration_ug_m3 or CAMS-style NetCDF')
+    common.add_argument('--profile-airport', help='airport code the --profile replaces or adds')
+    common.add_argument('--profile-taxi', nargs=2, type=float, metavar=('OUT_S', 'IN_S'),
+                        help='taxi-out and taxi-in times [s] (required for a new airport)')
+    common.add_argument('--profile-location', nargs=2, type=float, metavar=('LAT', 'LON'),
+                        help='airport position [deg] to pick the NetCDF grid point')
     parser = argparse.ArgumentParser(prog='hpcfoul', description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest='command', required=True)
     p = sub.add_parser('baseline', parents=[common], help='clean baseline and asymptotic loss')

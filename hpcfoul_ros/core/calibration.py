@@ -1,0 +1,680 @@
+"""Parameter calibration by exhaustive grid search (paper Sec. 4.2, Table posterior).
+
+The paper's two-layer, sequential, non-circular procedure (DESIGN.md s.3):
+
+* Layer 1 (deposition), against milestone targets at the calibration airport
+  (Barcelona, 48 ug/m^3 at the ground, exponential decay, no season):
+
+  - Stage A: chordwise and spanwise coverage ``k_c``, ``k_h`` (joint grid);
+  - Stage B: transmission factors ``beta_F``, ``beta_L`` (joint grid);
+  - Stage C: rotor-to-stator ratio ``gamma_rs``;
+
+  each stage holding every other parameter at its current value (the starting
+  engine's value, or the optimum of an earlier stage).
+* Layer 2 (bridge): ``beta_star`` over [0.50, 1.00] at 0.01 on a weighted log
+  error against a reference deterioration trajectory.
+
+Objectives are weighted mean squared log errors,
+``J = sum_k w_k (ln y_k - ln y_k,ref)^2 / sum_k w_k``, with y the milestones N_n
+(Layer 1) or the annualised normalised deterioration d(N) (Layer 2).
+Milestones are fractional cycles, linearly interpolated between the two flights
+around the crossing of ``d_overall = n/100``, so the objective varies smoothly
+with the parameters instead of in whole-cycle steps.
+
+Identifiability (what the data can and cannot tell apart): ``k_c`` and ``k_h``
+enter the model only through the saturation masses M_inf ~ k_c k_h (Eq. Minf),
+and ``beta_F``, ``beta_L`` only through the dose ~ beta_F beta_L (Eq. dose).
+The objective of Stages A and B is therefore constant along the hyperbolas
+k_c k_h = const and beta_F beta_L = const: those products are identifiable, the
+factors are not. Every grid point whose objective ties with the minimum is
+reported (:attr:`StageResult.ties`); the reported optimum is the tied point
+nearest (in grid steps) to the starting value.
+
+The model is evaluated vectorised over parameter sets: :func:`simulate_grid`
+advances all sets of a chunk together with the core Layer-2 step
+:func:`.deposition.deposition_step` (per-set constants) and reads out Layers 3-4 with
+:mod:`.bridge` and :mod:`.stacking`. Dose is linear in beta_F beta_L, so the
+Layer-1 integral is computed once and scaled.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .bridge import correction_factors, deterioration_driver
+from .configio import ConfigReader, load_yaml, package_config_dir
+from .deposition import DepositionConstants, deposition_step
+from .engine_flow import MassFlowModel
+from .environment import SEASONS, EnvironmentSet
+from .errors import HpcFoulError, check_choice, check_range
+from .flight_profile import FlightProfile
+from .model import MG
+from .parameters import EngineParameters
+from .scenarios import season_doses_mg
+from .stacking import fouled_coefficients, stack
+
+__all__ = [
+    'PARAMETERS',
+    'STAGES',
+    'CalibrationConfig',
+    'CalibrationResult',
+    'GridSpec',
+    'StageResult',
+    'annualised_trajectories',
+    'calibrate',
+    'grid_values',
+    'load_calibration_config',
+    'milestone_objective',
+    'run_bridge_stage',
+    'run_grid_stage',
+    'simulate_grid',
+    'trajectory_objective',
+    'with_parameters',
+]
+
+#: Calibrated parameter -> (engine section, paper symbol).
+PARAMETERS: dict[str, tuple[str, str]] = {
+    'chord_coverage': ('deposition', 'k_c'),
+    'span_coverage': ('deposition', 'k_h'),
+    'fan_transmission': ('transmission', 'beta_F'),
+    'lpc_transmission': ('transmission', 'beta_L'),
+    'rotor_stator_ratio': ('deposition', 'gamma_rs'),
+    'exponent': ('bridge', 'beta_star'),
+}
+
+#: Stages in the paper's order and the parameters each searches.
+STAGES: dict[str, tuple[str, ...]] = {
+    'A': ('chord_coverage', 'span_coverage'),
+    'B': ('fan_transmission', 'lpc_transmission'),
+    'C': ('rotor_stator_ratio',),
+    'beta_star': ('exponent',),
+}
+
+ProgressCallback = Callable[[str, int, int], None]
+"""``progress(stage, grid_points_done, grid_points_total)``, called after each chunk."""
+
+
+# --------------------------------------------------------------------------- parameters
+
+def _get(engine: EngineParameters, name: str) -> float:
+    section, _ = PARAMETERS[check_choice('parameter', name, PARAMETERS)]
+    return float(getattr(getattr(engine, section), name))
+
+
+def with_parameters(engine: EngineParameters, values: Mapping[str, float]) -> EngineParameters:
+    """A copy of ``engine`` with calibrated parameters replaced (names of :data:`PARAMETERS`)."""
+    by_section: dict[str, dict[str, float]] = {}
+    for name, value in values.items():
+        section, _ = PARAMETERS[check_choice('parameter', name, PARAMETERS)]
+        by_section.setdefault(section, {})[name] = float(value)
+    changes = {sec: dataclasses.replace(getattr(engine, sec), **kv)
+               for sec, kv in by_section.items()}
+    return dataclasses.replace(engine, **changes)
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    """One parameter's search grid: ``low`` to ``high`` every ``step`` (both ends included)."""
+
+    low: float
+    high: float
+    step: float
+
+    def values(self) -> np.ndarray:
+        return grid_values(self.low, self.high, self.step)
+
+
+def grid_values(low: float, high: float, step: float) -> np.ndarray:
+    """``low, low + step, ...`` up to ``high``; ``high`` is appended when not on the grid.
+
+    Values are rounded to 12 decimals so that e.g. 0.12 is exactly the literal 0.12.
+    """
+    low = check_range('grid low', low)
+    high = check_range('grid high', high, low)
+    step = check_range('grid step', step, 0.0, low_inclusive=False)
+    n = int(math.floor((high - low) / step + 1e-9))
+    vals = np.round(low + step * np.arange(n + 1), 12)
+    if high - vals[-1] > 1e-9 * max(1.0, abs(high)):
+        vals = np.append(vals, high)
+    return vals
+
+
+# --------------------------------------------------------------------------- config
+
+@dataclass(frozen=True)
+class CalibrationConfig:
+    """Targets, ranges and grid steps of a calibration run (``config/calibration.yaml``).
+
+    Attributes
+    ----------
+    airport : str
+        Calibration airport code in the environment set (paper: Barcelona, BCN).
+    milestone_targets : dict
+        Layer-1 targets, ``{'N50': cycles, ...}`` [flight cycles].
+    milestone_weights : dict
+        Weight of each target in the Layer-1 objective [-].
+    grids : dict
+        Parameter name (:data:`PARAMETERS`) -> :class:`GridSpec`.
+    reference_cycles, reference_d, reference_weights : numpy.ndarray
+        Layer-2 reference trajectory: cycles [-], d_overall in (0, 1], weights.
+    flights_per_season : int
+        Season-window length (DESIGN.md s.3); irrelevant for an aseasonal airport.
+    max_flights : int
+        Horizon cap; a parameter set not reaching a target level by then scores inf.
+    tie_rtol, tie_atol : float
+        Grid points with ``J <= J_min (1 + tie_rtol) + tie_atol`` tie with the optimum.
+    chunk_size : int
+        Parameter sets evaluated together (memory / progress granularity).
+    """
+
+    airport: str = 'BCN'
+    milestone_targets: dict[str, float] = field(default_factory=dict)
+    milestone_weights: dict[str, float] = field(default_factory=dict)
+    grids: dict[str, GridSpec] = field(default_factory=dict)
+    reference_cycles: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reference_d: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reference_weights: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    flights_per_season: int = 360
+    max_flights: int = 50_000
+    tie_rtol: float = 1e-9
+    tie_atol: float = 1e-12
+    chunk_size: int = 128
+    source: str = ''
+
+    def levels(self) -> list[int]:
+        """Milestone levels n of the targets N_n, ascending."""
+        return sorted(int(k[1:]) for k in self.milestone_targets)
+
+    def replace(self, **changes) -> CalibrationConfig:
+        return dataclasses.replace(self, **changes)
+
+
+def _milestone_key(src: str, key: object) -> str:
+    k = str(key)
+    if not (k.startswith('N') and k[1:].isdigit() and 0 < int(k[1:]) < 100):
+        raise HpcFoulError(f'{src}: {k!r} is not a milestone name N1..N99 (e.g. N50)')
+    return k
+
+
+def _read_reference_csv(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    try:
+        with path.open(newline='', encoding='utf-8') as fh:
+            reader = csv.DictReader(fh)
+            names = reader.fieldnames or []
+            for col in ('cycle', 'd_overall'):
+                if col not in names:
+                    raise HpcFoulError(f'{path}: missing column {col} (expected header '
+                                       'cycle,d_overall[,weight])')
+            rows = []
+            for line, rec in enumerate(reader, start=2):
+                try:
+                    rows.append((float(rec['cycle']), float(rec['d_overall']),
+                                 float(rec.get('weight') or 1.0)))
+                except (TypeError, ValueError) as err:
+                    raise HpcFoulError(f'{path}: line {line}: not a number ({err})') from err
+    except OSError as err:
+        raise HpcFoulError(f'{path}: cannot read ({err.strerror or err})') from err
+    if not rows:
+        raise HpcFoulError(f'{path}: no reference rows')
+    arr = np.asarray(rows)
+    return arr[:, 0], arr[:, 1], arr[:, 2]
+
+
+def _check_reference(src: str, cycles: np.ndarray, d: np.ndarray, w: np.ndarray) -> None:
+    if cycles.size == 0 or not (cycles.size == d.size == w.size):
+        raise HpcFoulError(f'{src}: cycles, d_overall and weights need the same non-zero '
+                           'length')
+    for i in range(cycles.size):
+        check_range(f'{src}: cycles[{i}]', cycles[i], 1.0, 1e7)
+        check_range(f'{src}: d_overall[{i}]', d[i], 0.0, 1.0, low_inclusive=False)
+        check_range(f'{src}: weights[{i}]', w[i], 0.0)
+    if not np.any(w > 0):
+        raise HpcFoulError(f'{src}: weights: at least one weight must be > 0')
+
+
+def load_calibration_config(path: str | Path | None = None) -> CalibrationConfig:
+    """Load a calibration YAML (default: the shipped ``config/calibration.yaml``)."""
+    p = Path(path) if path is not None else package_config_dir() / 'calibration.yaml'
+    root = ConfigReader(load_yaml(p), str(p))
+    cal = root.section('calibration')
+    tg = cal.section('milestone_targets')
+    cyc = tg.section('cycles')
+    targets = {_milestone_key(f'{p}: {cyc.path("")}', k):
+               cyc.number(str(k), 1.0, 1e7) for k in cyc.data}
+    if not targets:
+        raise HpcFoulError(f'{p}: {cyc.prefix}: expected at least one target, e.g. N50: 230')
+    weights = {k: 1.0 for k in targets}
+    if tg.has('weights'):
+        ws = tg.section('weights')
+        for k in ws.data:
+            key = _milestone_key(f'{p}: {ws.prefix}', k)
+            if key not in targets:
+                raise HpcFoulError(f'{p}: {ws.path(str(k))}: no target {key} to weight')
+            weights[key] = ws.number(str(k), 0.0)
+    gr = cal.section('grids')
+    grids = {}
+    for name in gr.data:
+        g = gr.section(str(name))
+        check_choice(f'{p}: {gr.path(str(name))}', str(name), PARAMETERS)
+        low = g.number('low')
+        grids[str(name)] = GridSpec(low, g.number('high', low), g.number(
+            'step', 0.0, low_inclusive=False))
+    for stage, names in STAGES.items():
+        for n in names:
+            if n not in grids:
+                raise HpcFoulError(f'{p}: {gr.path(n)}: missing grid for stage {stage}')
+    ref = cal.section('reference_trajectory')
+    if ref.has('csv'):
+        csv_path = Path(ref.text('csv'))
+        if not csv_path.is_absolute():
+            csv_path = p.parent / csv_path
+        rc, rd, rw = _read_reference_csv(csv_path)
+        src = str(csv_path)
+    else:
+        rc = np.asarray(ref.numbers('cycles'), float)
+        rd = np.asarray(ref.numbers('d_overall'), float)
+        rw = (np.asarray(ref.numbers('weights'), float) if ref.has('weights')
+              else np.ones_like(rc))
+        src = f'{p}: {ref.prefix}'
+    _check_reference(src, rc, rd, rw)
+    return CalibrationConfig(
+        airport=cal.text('airport', 'BCN'), milestone_targets=targets,
+        milestone_weights=weights, grids=grids, reference_cycles=rc, reference_d=rd,
+        reference_weights=rw,
+        flights_per_season=cal.integer('flights_per_season', 1, 10_000_000)
+        if cal.has('flights_per_season') else 360,
+        max_flights=cal.integer('max_flights', 10, 10_000_000)
+        if cal.has('max_flights') else 50_000,
+        tie_rtol=cal.number('tie_rtol', 0.0, 1.0, default=1e-9),
+        tie_atol=cal.number('tie_atol', 0.0, 1.0, default=1e-12),
+        chunk_size=cal.integer('chunk_size', 1, 100_000) if cal.has('chunk_size') else 128,
+        source=str(p))
+
+
+# --------------------------------------------------------------------------- vectorised model
+
+def _set_constants(engines: Sequence[EngineParameters], repeat: int = 1,
+                   ) -> DepositionConstants:
+    """Layer-2 constants of many parameter sets, laid out for :func:`deposition_step`.
+
+    :func:`.deposition.deposition_step` reads stage j's constants as ``k.attr[j]``;
+    with every per-stage array stored as (4, E) that is a per-engine row (E,), and
+    ``rotor_stator_ratio`` is an (E,) array, so the core step runs unchanged with
+    one parameter set per engine (each set repeated ``repeat`` times, for windows).
+    """
+    ks = [DepositionConstants.from_parameters(e.deposition) for e in engines]
+
+    def stacked(attr: str) -> np.ndarray:
+        rows = np.stack([np.asarray(getattr(k, attr), float) for k in ks])
+        return np.repeat(rows, repeat, axis=0).T.copy()
+
+    return DepositionConstants(
+        stacked('stator_count'), stacked('rotor_count'), stacked('stator_saturation_kg'),
+        stacked('rotor_saturation_kg'), stacked('model_saturation_kg'),
+        stacked('kernel_scale_kg'),
+        np.repeat([k.rotor_stator_ratio for k in ks], repeat).astype(float))
+
+
+def _run(k: DepositionConstants, doses_kg: np.ndarray, s: np.ndarray, r: np.ndarray,
+         ) -> tuple[np.ndarray, np.ndarray]:
+    """Apply doses (E, B) flight by flight; per-blade histories (E, B, 4) of stator, rotor."""
+    n_eng, nb = doses_kg.shape
+    hs = np.empty((n_eng, nb, 4))
+    hr = np.empty_like(hs)
+    for i in range(nb):
+        st = deposition_step(k, s, r, doses_kg[:, i])
+        s, r = st.stator_kg, st.rotor_kg
+        hs[:, i] = s
+        hr[:, i] = r
+    return hs, hr
+
+
+def _d_overall(engine: EngineParameters, k: DepositionConstants, hist_s: np.ndarray,
+               hist_r: np.ndarray, exponent: np.ndarray) -> np.ndarray:
+    """Layers 3-4 read-out: d_overall (E, B) of states (E, B, 4) with per-row beta_star.
+
+    Eq. (fprogress) with per-engine constants, then Eqs. (bridge), (chi_eta/zeta) and the
+    stacking of :mod:`.stacking`, as :meth:`.model.ChainModel.performance`.
+    """
+    ns, nr, sat = (a.T[:, None, :] for a in (k.stator_count, k.rotor_count,
+                                             k.model_saturation_kg))
+    f = np.clip((ns * hist_s + nr * hist_r) / sat, 0.0, 1.0)
+    d = deterioration_driver(f, exponent[:, None, None])
+    chi_e, chi_z = correction_factors(engine.deterioration, d)
+    zeta, psi, _ = fouled_coefficients(engine.stacking, chi_e, chi_z)
+    eta = stack(engine.stacking, zeta, psi).eta_hpc
+    ref = engine.clean
+    return (eta - ref.eta_clean) / ref.delta_eta_inf
+
+
+def _window_dose_table(dose_by_season_mg: Mapping[str, float]) -> np.ndarray:
+    """(W, 4) season-order doses [mg] of the windows; one window if the airport has no season."""
+    vals = np.array([dose_by_season_mg[s] for s in SEASONS], float)
+    if np.all(vals == vals[0]):
+        return np.full((1, 4), vals[0])
+    return np.stack([np.roll(vals, -i) for i in range(4)])
+
+
+def simulate_grid(engines: Sequence[EngineParameters], dose_by_season_mg: Mapping[str, float],
+                  levels: Sequence[int], *, dose_scale: Sequence[float] | None = None,
+                  flights_per_season: int = 360, max_flights: int = 50_000,
+                  block: int = 256) -> np.ndarray:
+    """Annualised fractional milestones of many parameter sets in one vectorised pass.
+
+    Parameters
+    ----------
+    engines : sequence of EngineParameters
+        P parameter sets (deposition constants and ``bridge.exponent`` are taken per set;
+        deterioration and stacking from the first).
+    dose_by_season_mg : mapping
+        Return-flight inlet dose per season [mg] of the starting engine.
+    levels : sequence of int
+        Milestone levels n (N_n = first crossing of d_overall = n/100).
+    dose_scale : sequence of float, optional
+        Per-set factor on the doses (beta_F beta_L relative to the starting engine).
+
+    Returns
+    -------
+    numpy.ndarray
+        (P, L) milestones [fractional flight cycles]: geometric mean over the season
+        windows of each window's interpolated crossing; ``nan`` if not reached within
+        ``max_flights``.
+    """
+    engines = list(engines)
+    n_sets = len(engines)
+    table = _window_dose_table(dose_by_season_mg) * MG  # (W, 4) kg
+    n_win = table.shape[0]
+    scale = np.ones(n_sets) if dose_scale is None else np.asarray(dose_scale, float)
+    k = _set_constants(engines, n_win)
+    exponent = np.repeat([e.bridge.exponent for e in engines], n_win)
+    scale_e = np.repeat(scale, n_win)
+    win = np.tile(np.arange(n_win), n_sets)
+    lv = np.asarray(levels, float) / 100.0
+    n_eng = n_sets * n_win
+    found = np.full((n_eng, lv.size), np.nan)
+    s = np.zeros((n_eng, 4))
+    r = np.zeros((n_eng, 4))
+    d_prev = np.zeros(n_eng)
+    n0 = 0
+    fps = int(flights_per_season)
+    while n0 < max_flights and np.isnan(found).any():
+        nb = min(block, max_flights - n0)
+        season_pos = ((np.arange(n0, n0 + nb) // fps) % 4)
+        doses = table[win][:, season_pos] * scale_e[:, None]  # (E, nb)
+        hs, hr = _run(k, doses, s, r)
+        s, r = hs[:, -1], hr[:, -1]
+        d = _d_overall(engines[0], k, hs, hr, exponent)
+        prev = np.concatenate([d_prev[:, None], d[:, :-1]], axis=1)
+        for li, level in enumerate(lv):
+            todo = np.isnan(found[:, li])
+            crossed = d >= level
+            hit = todo & crossed.any(axis=1)
+            if hit.any():
+                i = np.argmax(crossed[hit], axis=1)
+                rows = np.flatnonzero(hit)
+                lo, hi = prev[rows, i], d[rows, i]
+                frac = np.where(hi > lo, (level - lo) / np.where(hi > lo, hi - lo, 1.0), 1.0)
+                found[rows, li] = n0 + i + frac
+        d_prev = d[:, -1]
+        n0 += nb
+    per_window = found.reshape(n_sets, n_win, lv.size)
+    return np.exp(np.mean(np.log(per_window), axis=1))
+
+
+def annualised_trajectories(engine: EngineParameters, dose_by_season_mg: Mapping[str, float],
+                            n_flights: int, exponents: Sequence[float],
+                            flights_per_season: int = 360) -> np.ndarray:
+    """Annualised d_overall(N), N = 1..n_flights, for each bridge exponent: (X, n_flights).
+
+    One Layer-2 run (beta_star does not affect deposition); the curves are the
+    geometric mean over the season windows (DESIGN.md s.3).
+    """
+    table = _window_dose_table(dose_by_season_mg) * MG
+    n_win = table.shape[0]
+    k = _set_constants([engine], n_win)
+    season_pos = (np.arange(n_flights) // int(flights_per_season)) % 4
+    hs, hr = _run(k, table[:, season_pos], np.zeros((n_win, 4)), np.zeros((n_win, 4)))
+    out = []
+    for x in exponents:
+        d = _d_overall(engine, k, hs, hr, np.full(n_win, float(x)))
+        with np.errstate(divide='ignore'):
+            out.append(np.exp(np.mean(np.log(np.maximum(d, 0.0)), axis=0)))
+    return np.asarray(out)
+
+
+# --------------------------------------------------------------------------- objectives
+
+def milestone_objective(predicted: np.ndarray, targets: Mapping[str, float],
+                        weights: Mapping[str, float], levels: Sequence[int]) -> np.ndarray:
+    """Weighted mean squared log error of milestones (..., L) against targets; inf if missing."""
+    t = np.array([targets[f'N{n}'] for n in levels], float)
+    w = np.array([weights.get(f'N{n}', 1.0) for n in levels], float)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        err = (np.log(predicted) - np.log(t)) ** 2
+    j = np.sum(w * err, axis=-1) / w.sum()
+    return np.where(np.isfinite(j), j, np.inf)
+
+
+def trajectory_objective(curves: np.ndarray, ref_cycles: np.ndarray, ref_d: np.ndarray,
+                         weights: np.ndarray) -> np.ndarray:
+    """Weighted mean squared log error of curves (X, N) at the reference cycles."""
+    n = curves.shape[-1]
+    grid = np.arange(1, n + 1, dtype=float)
+    pred = np.stack([np.interp(ref_cycles, grid, c) for c in np.atleast_2d(curves)])
+    with np.errstate(divide='ignore', invalid='ignore'):
+        err = (np.log(pred) - np.log(ref_d)) ** 2
+    j = np.sum(weights * err, axis=-1) / np.sum(weights)
+    return np.where(np.isfinite(j), j, np.inf)
+
+
+# --------------------------------------------------------------------------- stages
+
+@dataclass(frozen=True)
+class StageResult:
+    """One stage's full objective surface and its optimum.
+
+    Attributes
+    ----------
+    stage : str
+        ``'A'``, ``'B'``, ``'C'`` or ``'beta_star'``.
+    parameters : tuple of str
+        Searched parameter names (:data:`PARAMETERS`).
+    axes : tuple of numpy.ndarray
+        Grid values per parameter.
+    objective : numpy.ndarray
+        J over the grid, shape ``tuple(len(a) for a in axes)`` [-].
+    predicted : numpy.ndarray
+        Grid shape + (L,): milestones [cycles] (Layer 1) or d at the reference cycles.
+    optimum : dict
+        Parameter -> value at the reported optimum.
+    optimum_objective : float
+        J there.
+    ties : list of dict
+        Every grid point tying with the minimum (parameter -> value).
+    start : dict
+        The held starting values of the searched parameters.
+    """
+
+    stage: str
+    parameters: tuple[str, ...]
+    axes: tuple[np.ndarray, ...]
+    objective: np.ndarray
+    predicted: np.ndarray
+    optimum: dict[str, float]
+    optimum_objective: float
+    ties: list[dict[str, float]]
+    start: dict[str, float]
+    predicted_names: tuple[str, ...] = ()
+
+    def rows(self) -> list[dict[str, float]]:
+        """The surface as flat rows (parameters, objective, predicted values)."""
+        out = []
+        for idx in np.ndindex(self.objective.shape):
+            row = {p: float(a[i]) for p, a, i in zip(self.parameters, self.axes, idx)}
+            row['objective'] = float(self.objective[idx])
+            for name, v in zip(self.predicted_names, self.predicted[idx]):
+                row[name] = float(v)
+            out.append(row)
+        return out
+
+
+def _select(stage: str, names: tuple[str, ...], axes: tuple[np.ndarray, ...],
+            objective: np.ndarray, start: dict[str, float], cfg: CalibrationConfig,
+            ) -> tuple[dict[str, float], float, list[dict[str, float]]]:
+    jmin = float(np.min(objective))
+    if not math.isfinite(jmin):
+        raise HpcFoulError(f'calibration stage {stage}: no grid point reaches every target '
+                           f'within max_flights = {cfg.max_flights}; widen the range or raise '
+                           'max_flights')
+    tied = np.argwhere(objective <= jmin * (1.0 + cfg.tie_rtol) + cfg.tie_atol)
+    ties = [{n: float(a[i]) for n, a, i in zip(names, axes, idx)} for idx in tied]
+    steps = [cfg.grids[n].step for n in names]
+
+    def dist(t: dict[str, float]) -> float:
+        return float(sum(((t[n] - start[n]) / s) ** 2 for n, s in zip(names, steps)))
+
+    best = min(ties, key=dist)
+    idx = tuple(int(np.argmin(np.abs(a - best[n]))) for n, a in zip(names, axes))
+    return best, float(objective[idx]), ties
+
+
+def run_grid_stage(stage: str, engine: EngineParameters, dose_by_season_mg: Mapping[str, float],
+                   cfg: CalibrationConfig, progress: ProgressCallback | None = None,
+                   ) -> StageResult:
+    """Exhaustive grid of Layer-1 stage ``A``, ``B`` or ``C`` against the milestone targets.
+
+    ``dose_by_season_mg`` is the calibration airport's return-flight dose with the
+    transmission factors of ``engine``; Stage B rescales it by beta_F beta_L.
+    """
+    check_choice('stage', stage, ('A', 'B', 'C'))
+    names = STAGES[stage]
+    axes = tuple(cfg.grids[n].values() for n in names)
+    points = [dict(zip(names, combo)) for combo in
+              (tuple(a[i] for a, i in zip(axes, idx))
+               for idx in np.ndindex(tuple(a.size for a in axes)))]
+    start = {n: _get(engine, n) for n in names}
+    beta0 = engine.transmission.fan_transmission * engine.transmission.lpc_transmission
+    levels = cfg.levels()
+    pred = np.empty((len(points), len(levels)))
+    total = len(points)
+    for lo in range(0, total, cfg.chunk_size):
+        chunk = points[lo:lo + cfg.chunk_size]
+        engines = [with_parameters(engine, p) for p in chunk]
+        scale = [e.transmission.fan_transmission * e.transmission.lpc_transmission / beta0
+                 for e in engines]
+        pred[lo:lo + len(chunk)] = simulate_grid(
+            engines, dose_by_season_mg, levels, dose_scale=scale,
+            flights_per_season=cfg.flights_per_season, max_flights=cfg.max_flights)
+        if progress is not None:
+            progress(stage, min(lo + cfg.chunk_size, total), total)
+    shape = tuple(a.size for a in axes)
+    obj = milestone_objective(pred, cfg.milestone_targets, cfg.milestone_weights,
+                              levels).reshape(shape)
+    best, jbest, ties = _select(stage, names, axes, obj, start, cfg)
+    return StageResult(stage, names, axes, obj, pred.reshape(shape + (len(levels),)), best,
+                       jbest, ties, start, tuple(f'N{n}' for n in levels))
+
+
+def run_bridge_stage(engine: EngineParameters, dose_by_season_mg: Mapping[str, float],
+                     cfg: CalibrationConfig, progress: ProgressCallback | None = None,
+                     ) -> StageResult:
+    """Layer 2: ``beta_star`` grid on the weighted log error against the reference trajectory."""
+    axis = cfg.grids['exponent'].values()
+    n_flights = int(math.ceil(float(np.max(cfg.reference_cycles))))
+    curves = annualised_trajectories(engine, dose_by_season_mg, n_flights, axis,
+                                     cfg.flights_per_season)
+    obj = trajectory_objective(curves, cfg.reference_cycles, cfg.reference_d,
+                               cfg.reference_weights)
+    grid = np.arange(1, n_flights + 1, dtype=float)
+    pred = np.stack([np.interp(cfg.reference_cycles, grid, c) for c in curves])
+    if progress is not None:
+        progress('beta_star', axis.size, axis.size)
+    start = {'exponent': _get(engine, 'exponent')}
+    best, jbest, ties = _select('beta_star', ('exponent',), (axis,), obj, start, cfg)
+    return StageResult('beta_star', ('exponent',), (axis,), obj, pred, best, jbest, ties,
+                       start, tuple(f'd_at_{c:g}' for c in cfg.reference_cycles))
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """Sequential calibration: every stage's surface and the calibrated engine."""
+
+    stages: dict[str, StageResult]
+    optimum: dict[str, float]
+    engine: EngineParameters
+    dose_by_season_mg: dict[str, float]
+    airport: str
+
+    def identifiable(self) -> dict[str, float]:
+        """The combinations the milestone data fix: k_c k_h (M_inf) and beta_F beta_L (dose)."""
+        out = {}
+        if 'chord_coverage' in self.optimum and 'span_coverage' in self.optimum:
+            out['k_c*k_h'] = self.optimum['chord_coverage'] * self.optimum['span_coverage']
+        if 'fan_transmission' in self.optimum and 'lpc_transmission' in self.optimum:
+            out['beta_F*beta_L'] = (self.optimum['fan_transmission']
+                                    * self.optimum['lpc_transmission'])
+        return out
+
+    def grid_points(self) -> int:
+        return int(sum(s.objective.size for s in self.stages.values()))
+
+
+def calibrate(engine: EngineParameters, environments: EnvironmentSet, profile: FlightProfile,
+              cfg: CalibrationConfig, *, flow: MassFlowModel | None = None,
+              stages: Sequence[str] = ('A', 'B', 'C', 'beta_star'),
+              progress: ProgressCallback | None = None) -> CalibrationResult:
+    """Run the paper's sequential calibration (Sec. 4.2) starting from ``engine``.
+
+    Parameters
+    ----------
+    engine : EngineParameters
+        Starting parameter set; its values are held for the parameters a stage does not
+        search (until an earlier stage has replaced them) and break ties.
+    environments, profile, flow
+        Layer-1 inputs; the calibration airport is ``cfg.airport``.
+    cfg : CalibrationConfig
+        Targets, grids and reference trajectory.
+    stages : sequence of str
+        Subset of :data:`STAGES` to run, always in the paper's order.
+    progress : callable, optional
+        ``progress(stage, done, total)`` after each chunk of grid points.
+
+    Returns
+    -------
+    CalibrationResult
+        Every stage's objective surface, the optimum and the calibrated engine.
+
+    Notes
+    -----
+    The calibration airport's dose is integrated once with the starting transmission
+    factors; later stages rescale it by beta_F beta_L (Eq. dose is linear in that
+    product).
+    """
+    for s in stages:
+        check_choice('stage', s, STAGES)
+    doses = season_doses_mg(engine, environments, cfg.airport, profile, flow)
+    beta0 = engine.transmission.fan_transmission * engine.transmission.lpc_transmission
+    current = engine
+    results: dict[str, StageResult] = {}
+    optimum: dict[str, float] = {}
+    for s in STAGES:
+        if s not in stages:
+            continue
+        ratio = (current.transmission.fan_transmission
+                 * current.transmission.lpc_transmission / beta0)
+        base = {k: v * ratio for k, v in doses.items()}
+        res = (run_bridge_stage(current, base, cfg, progress) if s == 'beta_star'
+               else run_grid_stage(s, current, base, cfg, progress))
+        results[s] = res
+        optimum.update(res.optimum)
+        current = with_parameters(current, res.optimum)
+    ratio = current.transmission.fan_transmission * current.transmission.lpc_transmission / beta0
+    return CalibrationResult(results, optimum, current,
+                             {k: v * ratio for k, v in doses.items()}, cfg.airport)
