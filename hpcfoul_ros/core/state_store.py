@@ -1,0 +1,175 @@
+"""Crash-safe, versioned JSON state file of one engine (DESIGN.md s.5).
+
+Layout (version 1)::
+
+    {"format": "hpcfoul_ros.state", "version": 1, "engine_id": "...",
+     "saved_unix_ns": 0, "tracker": {...EngineTracker.to_dict()...},
+     "replay": null | {...}}
+
+Writes are atomic: the new content goes to a temporary file in the same
+directory, is fsync'ed and renamed over the old file, then the directory is
+fsync'ed; the file being replaced is first kept as ``<file>.bak``. A reader sees
+the old or the new file, never a torn one. Loading never modifies a file; an
+unreadable, corrupt or wrong-version file raises :class:`HpcFoulError`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .errors import HpcFoulError
+
+__all__ = ['STATE_FORMAT', 'STATE_VERSION', 'StoredState', 'load_state', 'reset_state',
+           'save_state']
+
+STATE_FORMAT = 'hpcfoul_ros.state'
+STATE_VERSION = 1
+
+
+@dataclass(frozen=True)
+class StoredState:
+    """Content of a state file."""
+
+    engine_id: str
+    tracker: dict[str, Any]
+    replay: dict[str, Any] | None
+    saved_unix_ns: int
+    path: Path
+
+
+def _fsync_dir(directory: Path) -> None:
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:  # pragma: no cover - platforms without directory fds
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover
+        pass
+    finally:
+        os.close(fd)
+
+
+def _keep_backup(path: Path) -> None:
+    """Keep the current ``path`` as ``<path>.bak`` (atomic replace of the old backup)."""
+    bak = path.with_name(path.name + '.bak')
+    tmp = path.with_name(f'.{path.name}.bak.{os.getpid()}.tmp')
+    try:
+        tmp.unlink(missing_ok=True)
+        os.link(path, tmp)
+    except OSError:
+        tmp.write_bytes(path.read_bytes())
+    os.replace(tmp, bak)
+
+
+def save_state(path: str | os.PathLike, engine_id: str, tracker: dict[str, Any],
+               replay: dict[str, Any] | None = None) -> Path:
+    """Write the state file atomically; the previous file is kept as ``<file>.bak``.
+
+    Raises
+    ------
+    HpcFoulError
+        If the file cannot be written (the old file is then unchanged).
+    """
+    p = Path(path)
+    doc = {'format': STATE_FORMAT, 'version': STATE_VERSION, 'engine_id': str(engine_id),
+           'saved_unix_ns': time.time_ns(), 'tracker': tracker, 'replay': replay}
+    try:
+        text = json.dumps(doc, allow_nan=True, separators=(',', ':'))
+    except (TypeError, ValueError) as err:
+        raise HpcFoulError(f'state file {p}: state is not serialisable ({err})') from err
+    tmp = p.with_name(f'.{p.name}.{os.getpid()}.tmp')
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, 'w', encoding='utf-8') as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        if p.is_file():
+            _keep_backup(p)
+        os.replace(tmp, p)
+        _fsync_dir(p.parent)
+    except OSError as err:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise HpcFoulError(f'state file {p}: cannot write ({err.strerror or err})') from err
+    return p
+
+
+def load_state(path: str | os.PathLike, engine_id: str | None = None) -> StoredState | None:
+    """Read a state file; ``None`` if it does not exist. The file is never modified.
+
+    Parameters
+    ----------
+    engine_id : str, optional
+        If given, a file recorded for another engine is refused.
+
+    Raises
+    ------
+    HpcFoulError
+        Unreadable, not JSON, not a state file, unsupported version or other engine.
+    """
+    p = Path(path)
+    bak = p.with_name(p.name + '.bak')
+    hint = (' (the file was left as it is; fix or move it, or start with reset_state:=true'
+            + (f'; a previous copy is {bak}' if bak.is_file() else '') + ')')
+    if not p.exists():
+        return None
+    try:
+        text = p.read_text(encoding='utf-8')
+    except (OSError, UnicodeDecodeError) as err:
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        raise HpcFoulError(f'state file {p}: cannot read ({reason}){hint}') from err
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise HpcFoulError(f'state file {p}: corrupt JSON ({err.msg} at line {err.lineno} '
+                           f'column {err.colno}){hint}') from err
+    if not isinstance(doc, dict) or doc.get('format') != STATE_FORMAT:
+        raise HpcFoulError(f'state file {p}: not an hpcfoul_ros state file (expected '
+                           f'"format": "{STATE_FORMAT}"){hint}')
+    version = doc.get('version')
+    if version != STATE_VERSION:
+        raise HpcFoulError(f'state file {p}: version {version!r} is not supported (expected '
+                           f'{STATE_VERSION}){hint}')
+    eid = doc.get('engine_id')
+    if not isinstance(eid, str):
+        raise HpcFoulError(f'state file {p}: engine_id: expected a string, got {eid!r}{hint}')
+    if engine_id is not None and eid != engine_id:
+        raise HpcFoulError(f'state file {p}: recorded for engine_id {eid!r}, not '
+                           f'{engine_id!r}{hint}')
+    tracker = doc.get('tracker')
+    if not isinstance(tracker, dict):
+        raise HpcFoulError(f'state file {p}: tracker: expected a mapping{hint}')
+    replay = doc.get('replay')
+    if replay is not None and not isinstance(replay, dict):
+        raise HpcFoulError(f'state file {p}: replay: expected a mapping or null{hint}')
+    saved = doc.get('saved_unix_ns', 0)
+    return StoredState(eid, tracker, replay, saved if isinstance(saved, int) else 0, p)
+
+
+def reset_state(path: str | os.PathLike) -> Path | None:
+    """Move an existing state file aside to ``<file>.reset-<UTC stamp>``; return the new path."""
+    p = Path(path)
+    if not p.exists():
+        return None
+    stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
+    target = p.with_name(f'{p.name}.reset-{stamp}')
+    n = 1
+    while target.exists():
+        target = p.with_name(f'{p.name}.reset-{stamp}-{n}')
+        n += 1
+    try:
+        os.replace(p, target)
+        _fsync_dir(p.parent)
+    except OSError as err:
+        raise HpcFoulError(f'state file {p}: cannot move aside for reset '
+                           f'({err.strerror or err})') from err
+    return target

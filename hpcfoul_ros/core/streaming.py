@@ -1,0 +1,630 @@
+"""Streaming Layer 1 and the touchdown rule: one engine's live fouling tracker.
+
+:class:`EngineTracker` is the single code path shared by the live node, the
+node's bag replay and the offline ``hpcfoul replay``: samples of the held input
+signals (``flight_phase``, ``altitude``, ``n1`` and the optional ``mach`` and
+``airport``) go in through :meth:`EngineTracker.submit`, flights come out.
+
+Integration rule (the same as :func:`hpcfoul_ros.core.dose.integrate_held`):
+every input is a held signal; each accepted sample closes the interval since the
+previous accepted sample, which is integrated at the dose rate of Eq. (dose)
+evaluated on the values held at its start (zero-order hold, left end point) and
+credited to the phase held at its start. An interval longer than
+``max_sample_gap_s`` is not integrated and is counted in ``gaps``. Nothing is
+integrated until phase, altitude and N1 have all been received.
+
+Touchdown rule (DESIGN.md s.5): the first ground phase after an airborne stint
+that lasted at least ``min_airborne_s`` ends the flight; its accumulated dose is
+applied to the deposition state as one cycle. A bounced landing (a short ground
+contact followed by a short airborne stint) therefore counts once. Dose collected
+after the touchdown sample (taxi-in) belongs to the next cycle; no dose is dropped.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from .dose import KG_TO_MG, dose_rate_kg_s, flight_dose
+from .engine_flow import MassFlowModel, SurrogateMassFlow
+from .environment import SEASONS, AirportEnvironment, EnvironmentSet, season_from_stamp_ns
+from .errors import HpcFoulError, check_choice, check_range
+from .flight_profile import AIRBORNE_PHASES, PHASES, FlightProfile
+from .model import EngineState, FlightResult, HpcFoulingModel
+from .parameters import EngineParameters
+from .scenarios import cycles_to_threshold
+
+__all__ = [
+    'INPUT_LIMITS',
+    'TOPICS',
+    'EngineTracker',
+    'ScalarDoseRate',
+    'TrackerConfig',
+    'validate_node_settings',
+    'validate_tracker_config',
+]
+
+TOPICS: tuple[str, ...] = ('flight_phase', 'altitude', 'n1', 'mach', 'airport')
+#: Accepted range of each numeric input [m], [% of reference], [-].
+INPUT_LIMITS: dict[str, tuple[float, float]] = {
+    'altitude': (-500.0, 15000.0),
+    'n1': (0.0, 150.0),
+    'mach': (0.0, 1.5),
+}
+TRACKER_STATE_VERSION = 1
+_NS_PER_DAY = 86_400 * 10**9
+_PHASE_SET = frozenset(PHASES)
+_SEASON_AUTO = 'auto'
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Settings of one :class:`EngineTracker` (the node's parameters of the same names).
+
+    Attributes
+    ----------
+    airport : str
+        Airport code used while no ``airport`` sample is held.
+    season : str
+        ``'auto'`` (meteorological season of the UTC date of each sample stamp) or one
+        of DJF, MAM, JJA, SON.
+    max_sample_gap_s : float
+        Intervals longer than this are not integrated and are counted [s].
+    min_airborne_s : float
+        Minimum airborne stint before a ground phase counts as a touchdown [s].
+    wash_threshold_delta_eta : float
+        Efficiency loss ``-delta_eta`` at which a wash is due (cycles_to_threshold) [-].
+    wash_recovery_fraction : float
+        Fraction of every blade's deposit removed by a recorded wash [-].
+    """
+
+    airport: str = 'RAK'
+    season: str = 'auto'
+    max_sample_gap_s: float = 10.0
+    min_airborne_s: float = 60.0
+    wash_threshold_delta_eta: float = 0.0025
+    wash_recovery_fraction: float = 1.0
+
+    def replace(self, **changes: Any) -> TrackerConfig:
+        """A copy with ``changes`` applied (not validated; see :func:`validate_tracker_config`)."""
+        data = asdict(self)
+        data.update(changes)
+        return TrackerConfig(**data)
+
+
+TRACKER_FIELDS = tuple(f.name for f in fields(TrackerConfig))
+
+
+def validate_tracker_config(config: TrackerConfig,
+                            airports: list[str] | None = None) -> TrackerConfig:
+    """Return ``config`` if every field is valid, else raise :class:`HpcFoulError`.
+
+    The message names the field and its valid range or choices, so the node can pass
+    it on unchanged as a parameter rejection reason.
+    """
+    if airports is not None:
+        check_choice('airport', config.airport, airports)
+    elif not isinstance(config.airport, str) or not config.airport:
+        raise HpcFoulError(f'airport: expected a non-empty airport code, got {config.airport!r}')
+    check_choice('season', config.season, (_SEASON_AUTO, *SEASONS))
+    check_range('max_sample_gap_s', config.max_sample_gap_s, 0.0, 86400.0, low_inclusive=False)
+    check_range('min_airborne_s', config.min_airborne_s, 0.0, 86400.0)
+    check_range('wash_threshold_delta_eta', config.wash_threshold_delta_eta, 0.0, 1.0,
+                low_inclusive=False)
+    check_range('wash_recovery_fraction', config.wash_recovery_fraction, 0.0, 1.0)
+    return config
+
+
+#: Ranges of the node's other numeric parameters: name -> (low, high, low_inclusive).
+NODE_SETTING_RANGES: dict[str, tuple[float, float, bool]] = {
+    'diagnostics_period_s': (0.0, 3600.0, False),
+    'checkpoint_period_s': (0.0, 86400.0, True),
+    'replay_rate': (0.0, 1e6, True),
+    'input_qos_depth': (1, 10000, True),
+}
+
+
+def validate_node_settings(values: dict[str, Any]) -> None:
+    """Check the node's non-tracker numeric settings present in ``values``.
+
+    Raises :class:`HpcFoulError` naming the parameter and its valid range.
+    ``checkpoint_period_s`` 0 means: checkpoint only at touchdown and wash;
+    ``replay_rate`` 0 means: replay as fast as possible.
+    """
+    for name, (low, high, low_inc) in NODE_SETTING_RANGES.items():
+        if name in values:
+            check_range(name, values[name], low, high, low_inclusive=low_inc)
+    depth = values.get('input_qos_depth')
+    if depth is not None and (isinstance(depth, bool) or not isinstance(depth, int)):
+        raise HpcFoulError(f'input_qos_depth: expected an integer in [1, 10000], got {depth!r}')
+    for name in ('engine_id',):
+        if name in values and (not isinstance(values[name], str) or not values[name].strip()):
+            raise HpcFoulError(f'{name}: expected a non-empty string, got {values[name]!r}')
+
+
+class ScalarDoseRate:
+    """Dose rate of Eq. (dose) for one sample in pure ``math`` (a few microseconds).
+
+    Reproduces :func:`hpcfoul_ros.core.dose.dose_rate_kg_s` for the surrogate mass
+    flow (ISA density, fan-face total conditions, corrected-flow power law, linear
+    concentration profile, zero above the profile top) to ~1e-15 relative; any other
+    mass-flow model falls back to the vectorised function.
+    """
+
+    def __init__(self, engine: EngineParameters, flow: MassFlowModel) -> None:
+        from . import atmosphere as atm
+
+        self.engine = engine
+        self.flow = flow
+        tr = engine.transmission
+        self._factor = tr.fan_transmission * tr.lpc_transmission / (1.0 + tr.bypass_ratio)
+        self.fast = type(flow) is SurrogateMassFlow
+        if self.fast:
+            p = flow.params
+            self._w_ref = p.reference_total_flow_kg_s
+            self._n1_ref = p.reference_n1_pct
+            self._k = p.speed_exponent
+        self._t0 = atm.SEA_LEVEL_TEMPERATURE
+        self._p0 = atm.SEA_LEVEL_PRESSURE
+        self._r = atm.R_AIR
+        self._lapse = atm.LAPSE_RATE
+        self._h11 = atm.TROPOPAUSE_M
+        self._t11 = atm._T11
+        self._p11 = atm._P11
+        self._g0 = atm.G0
+        self._gexp = atm.G0 / (atm.R_AIR * atm.LAPSE_RATE)
+        self._half_gm1 = 0.5 * (atm.GAMMA_AIR - 1.0)
+        self._pexp = atm.GAMMA_AIR / (atm.GAMMA_AIR - 1.0)
+        self._profiles: dict[tuple[str, str], tuple[list[float], list[float], float]] = {}
+
+    def _profile(self, airport: AirportEnvironment, season: str,
+                 ) -> tuple[list[float], list[float], float]:
+        key = (airport.code, season)
+        prof = self._profiles.get(key)
+        if prof is None:
+            row = airport.concentration_kg_m3[SEASONS.index(season)]
+            prof = ([float(h) for h in airport.heights_m], [float(c) for c in row],
+                    airport.top_m)
+            self._profiles[key] = prof
+        return prof
+
+    def concentration(self, airport: AirportEnvironment, season: str, height_m: float) -> float:
+        """C_p(a, s, z) [kg/m^3], as :meth:`AirportEnvironment.concentration` (np.interp)."""
+        xs, ys, top = self._profile(airport, season)
+        if height_m > top:
+            return 0.0
+        if height_m <= xs[0]:
+            return ys[0]
+        if height_m >= xs[-1]:
+            return ys[-1]
+        j = bisect.bisect_right(xs, height_m) - 1
+        slope = (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j])
+        return slope * (height_m - xs[j]) + ys[j]
+
+    def __call__(self, airport: AirportEnvironment, season: str, altitude_m: float,
+                 mach: float, n1_pct: float) -> float:
+        """Dose rate [kg/s] at one flight condition."""
+        if not self.fast:
+            return float(dose_rate_kg_s(self.engine, self.flow, airport, season, altitude_m,
+                                        mach, n1_pct))
+        h = altitude_m
+        if h < self._h11:
+            t = self._t0 - self._lapse * h
+            p = self._p0 * (t / self._t0) ** self._gexp
+        else:
+            t = self._t11
+            p = self._p11 * math.exp(-self._g0 * (h - self._h11) / (self._r * self._t11))
+        ratio = 1.0 + self._half_gm1 * mach * mach
+        sqrt_theta = math.sqrt(t * ratio / self._t0)
+        delta = p * ratio ** self._pexp / self._p0
+        n1c = max(n1_pct, 0.0) / sqrt_theta
+        total = self._w_ref * (n1c / self._n1_ref) ** self._k * delta / sqrt_theta
+        rho = p / (self._r * t)
+        return self._factor * total / rho * self.concentration(airport, season, h)
+
+
+def _check_stamp(stamp_ns: Any) -> int:
+    if (isinstance(stamp_ns, bool) or not isinstance(stamp_ns, (int, np.integer))
+            or stamp_ns < 0):
+        raise HpcFoulError(f'stamp_ns: expected an integer >= 0 [ns], got {stamp_ns!r}')
+    return int(stamp_ns)
+
+
+class EngineTracker:
+    """One engine's streaming dose integrator, touchdown detector and fouling model.
+
+    Parameters
+    ----------
+    engine, environments, profile, flow
+        The model configuration (as :class:`hpcfoul_ros.cli.Context` loads it).
+    config : TrackerConfig
+        Validated here against the configured airports.
+    state : dict, optional
+        A :meth:`to_dict` result to resume from (mid-flight included).
+
+    Attributes
+    ----------
+    rejected_samples : int
+        Samples refused by :meth:`submit` (bad value, type, topic or time).
+    last_rejection : str or None
+        Reason of the latest rejection.
+    gaps : int
+        Intervals longer than ``max_sample_gap_s`` that were not integrated.
+    flight_dose_mg : float
+        Dose accumulated since the last touchdown [mg].
+    phase_dose_mg : dict
+        The same, per phase [mg] (every phase of :data:`PHASES`).
+    last_flight_dose_mg : float
+        Dose of the last completed cycle [mg].
+    flights : list of dict
+        One entry per cycle: ``cycle``, ``dose_mg``, ``touchdown_ns``, ``airport``,
+        ``season``.
+    model : HpcFoulingModel
+        The deposition state (``model.state``).
+    """
+
+    def __init__(self, engine: EngineParameters, environments: EnvironmentSet,
+                 profile: FlightProfile, flow: MassFlowModel | None, config: TrackerConfig,
+                 state: dict | None = None) -> None:
+        self.engine = engine
+        self.environments = environments
+        self.profile = profile
+        self.flow = flow or SurrogateMassFlow(engine.mass_flow)
+        self.config = validate_tracker_config(config, environments.codes())
+        self._rate_fn = ScalarDoseRate(engine, self.flow)
+        self.model = HpcFoulingModel(engine)
+        self._return_dose_cache: dict[tuple[str, str], float] = {}
+        self._ctt_cache: tuple[Any, float] | None = None
+        self._reset_stream()
+        if state is not None:
+            self._load(state)
+
+    # ------------------------------------------------------------------ state
+    def _reset_stream(self) -> None:
+        self.rejected_samples = 0
+        self.last_rejection: str | None = None
+        self.gaps = 0
+        self.samples = 0
+        self.phase: str | None = None
+        self.altitude_m: float | None = None
+        self.n1_pct: float | None = None
+        self.mach: float | None = None
+        self.airport_topic: str | None = None
+        self.last_stamp_ns: int | None = None
+        self.airborne_since_ns: int | None = None
+        self.flight_dose_mg = 0.0
+        self.phase_dose_mg: dict[str, float] = dict.fromkeys(PHASES, 0.0)
+        self.last_flight_dose_mg = 0.0
+        self.flights: list[dict[str, Any]] = []
+        self._season_day: int | None = None
+        self._season_auto: str | None = None
+        self._rate_kg_s: float | None = None
+
+    @property
+    def airport(self) -> str:
+        """Airport in use: the last ``airport`` sample, else the configured default."""
+        return self.airport_topic or self.config.airport
+
+    @property
+    def season(self) -> str | None:
+        """Season in use: fixed by config, or of the last sample's UTC date (None before)."""
+        if self.config.season != _SEASON_AUTO:
+            return self.config.season
+        return self._season_auto
+
+    @property
+    def airborne(self) -> bool:
+        return self.phase in AIRBORNE_PHASES
+
+    def set_config(self, config: TrackerConfig) -> None:
+        """Replace the settings (validated); held values and dose are kept."""
+        self.config = validate_tracker_config(config, self.environments.codes())
+        self._rate_kg_s = None
+        self._ctt_cache = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Complete state as JSON-ready plain data, in-flight integrator included."""
+        return {
+            'version': TRACKER_STATE_VERSION,
+            'engine_state': self.model.state.to_dict(),
+            'held': {'flight_phase': self.phase, 'altitude': self.altitude_m,
+                     'n1': self.n1_pct, 'mach': self.mach, 'airport': self.airport_topic},
+            'last_stamp_ns': self.last_stamp_ns,
+            'airborne_since_ns': self.airborne_since_ns,
+            'flight_dose_mg': self.flight_dose_mg,
+            'phase_dose_mg': dict(self.phase_dose_mg),
+            'last_flight_dose_mg': self.last_flight_dose_mg,
+            'flights': [dict(f) for f in self.flights],
+            'rejected_samples': self.rejected_samples,
+            'last_rejection': self.last_rejection,
+            'gaps': self.gaps,
+            'samples': self.samples,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict, engine: EngineParameters, environments: EnvironmentSet,
+                  profile: FlightProfile, flow: MassFlowModel | None,
+                  config: TrackerConfig) -> EngineTracker:
+        """Rebuild a tracker from :meth:`to_dict` output (validated)."""
+        return cls(engine, environments, profile, flow, config, state=data)
+
+    def _load(self, data: Any) -> None:
+        where = 'tracker state'
+        if not isinstance(data, dict):
+            raise HpcFoulError(f'{where}: expected a mapping')
+        if data.get('version') != TRACKER_STATE_VERSION:
+            raise HpcFoulError(f'{where}.version: {data.get("version")!r} is not the supported '
+                               f'version {TRACKER_STATE_VERSION}')
+        try:
+            state = EngineState.from_dict(data['engine_state'], self.model.chain)
+            held = data['held']
+            if not isinstance(held, dict):
+                raise HpcFoulError(f'{where}.held: expected a mapping')
+            phase = held.get('flight_phase')
+            if phase is not None:
+                check_choice(f'{where}.held.flight_phase', phase, PHASES)
+            nums = {}
+            for key in ('altitude', 'n1', 'mach'):
+                v = held.get(key)
+                lo, hi = INPUT_LIMITS[key]
+                nums[key] = None if v is None else check_range(f'{where}.held.{key}', v, lo, hi)
+            apt = held.get('airport')
+            if apt is not None:
+                check_choice(f'{where}.held.airport', apt, self.environments.codes())
+            last = data['last_stamp_ns']
+            last = None if last is None else _check_stamp(last)
+            since = data.get('airborne_since_ns')
+            since = None if since is None else _check_stamp(since)
+            fd = check_range(f'{where}.flight_dose_mg', data['flight_dose_mg'], 0.0)
+            pd_raw = data['phase_dose_mg']
+            if not isinstance(pd_raw, dict) or set(pd_raw) - set(PHASES):
+                raise HpcFoulError(f'{where}.phase_dose_mg: expected a mapping of phase names')
+            pdose = {p: check_range(f'{where}.phase_dose_mg.{p}', pd_raw.get(p, 0.0), 0.0)
+                     for p in PHASES}
+            lfd = check_range(f'{where}.last_flight_dose_mg', data['last_flight_dose_mg'], 0.0)
+            flights = data['flights']
+            if not isinstance(flights, list) or not all(isinstance(f, dict) for f in flights):
+                raise HpcFoulError(f'{where}.flights: expected a list of mappings')
+            counters = {}
+            for key in ('rejected_samples', 'gaps', 'samples'):
+                v = data.get(key, 0)
+                if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                    raise HpcFoulError(f'{where}.{key}: expected an integer >= 0, got {v!r}')
+                counters[key] = v
+            rej = data.get('last_rejection')
+        except KeyError as err:
+            raise HpcFoulError(f'{where}: missing field {err.args[0]}') from err
+        self.model.state = state
+        self.phase = phase
+        self.altitude_m, self.n1_pct, self.mach = nums['altitude'], nums['n1'], nums['mach']
+        self.airport_topic = apt
+        self.last_stamp_ns = last
+        self.airborne_since_ns = since
+        self.flight_dose_mg = fd
+        self.phase_dose_mg = pdose
+        self.last_flight_dose_mg = lfd
+        self.flights = [dict(f) for f in flights]
+        self.rejected_samples = counters['rejected_samples']
+        self.gaps = counters['gaps']
+        self.samples = counters['samples']
+        self.last_rejection = rej if isinstance(rej, str) else None
+        if last is not None:
+            self._update_season(last)
+        self._rate_kg_s = None
+
+    # ---------------------------------------------------------------- samples
+    def reject(self, reason: str) -> None:
+        """Count a sample refused outside :meth:`submit` (e.g. no clock yet in the node)."""
+        self.rejected_samples += 1
+        self.last_rejection = reason
+
+    _reject = reject
+
+    def _update_season(self, stamp_ns: int) -> None:
+        day = stamp_ns // _NS_PER_DAY
+        if day != self._season_day:
+            season = season_from_stamp_ns(stamp_ns)
+            self._season_day = day
+            if season != self._season_auto:
+                self._season_auto = season
+                self._rate_kg_s = None
+
+    def rate_kg_s(self) -> float | None:
+        """Dose rate of the held values [kg/s]; None until phase, altitude and N1 are held."""
+        rate = self._rate_kg_s
+        if rate is None:
+            if self.phase is None or self.altitude_m is None or self.n1_pct is None:
+                return None
+            season = self.season
+            if season is None:
+                return None
+            mach = self.mach
+            if mach is None:
+                mach = self.profile.default_mach(self.phase, self.altitude_m)
+            env = self.environments.airports[self.airport]
+            rate = self._rate_fn(env, season, self.altitude_m, mach, self.n1_pct)
+            self._rate_kg_s = rate
+        return rate
+
+    def submit(self, topic: str, stamp_ns: int, value: Any) -> FlightResult | None:
+        """Feed one sample; return the :class:`FlightResult` if it is a touchdown.
+
+        Parameters
+        ----------
+        topic : str
+            One of :data:`TOPICS`.
+        stamp_ns : int
+            Sample time [ns] (node clock live, log time in a bag); never decreasing.
+        value : str or float
+            Phase name or airport code (str), or altitude [m above the airport],
+            N1 [% of reference], Mach [-] (float).
+
+        Notes
+        -----
+        A bad sample (unknown topic, wrong type, NaN/inf, out of :data:`INPUT_LIMITS`,
+        unknown phase or airport, time going backwards) is rejected: counted in
+        ``rejected_samples``, its reason kept in ``last_rejection``, the state left
+        untouched. This method never raises on sample content.
+        """
+        # --- validate (no state change before this block passes)
+        if type(stamp_ns) is not int:
+            try:
+                stamp_ns = _check_stamp(stamp_ns)
+            except HpcFoulError as err:
+                self._reject(f'{topic}: {err}')
+                return None
+        elif stamp_ns < 0:
+            self._reject(f'{topic}: stamp_ns {stamp_ns} is negative')
+            return None
+        last = self.last_stamp_ns
+        if last is not None and stamp_ns < last:
+            self._reject(f'{topic}: time went backwards ({stamp_ns} ns < last sample '
+                         f'{last} ns)')
+            return None
+        if topic == 'flight_phase' or topic == 'airport':
+            if not isinstance(value, str):
+                self._reject(f'{topic}: expected a string, got {type(value).__name__}')
+                return None
+            if topic == 'flight_phase':
+                if value not in _PHASE_SET:
+                    self._reject(f'flight_phase: {value[:40]!r} is not one of '
+                                 f'{", ".join(PHASES)}')
+                    return None
+            elif value not in self.environments.airports:
+                self._reject(f'airport: {value[:40]!r} is not one of '
+                             f'{", ".join(self.environments.codes())}')
+                return None
+        else:
+            limits = INPUT_LIMITS.get(topic)
+            if limits is None:
+                self._reject(f'unknown topic {str(topic)[:40]!r}; expected one of '
+                             f'{", ".join(TOPICS)}')
+                return None
+            if type(value) is not float:
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    try:
+                        value = check_range(topic, value, *limits)
+                    except HpcFoulError as err:
+                        self._reject(str(err))
+                        return None
+                value = float(value)
+            if not (limits[0] <= value <= limits[1]):  # also false for NaN
+                self._reject(f'{topic}: {value!r} is outside the valid range '
+                             f'[{limits[0]:g}, {limits[1]:g}] (finite)')
+                return None
+        # --- close the interval [last, stamp) on the held values
+        self.samples += 1
+        if last is not None and stamp_ns > last:
+            dt_s = (stamp_ns - last) * 1e-9
+            if dt_s > self.config.max_sample_gap_s:
+                self.gaps += 1
+            else:
+                rate = self._rate_kg_s
+                if rate is None:
+                    rate = self.rate_kg_s()
+                if rate is not None:
+                    inc = rate * dt_s * KG_TO_MG
+                    self.flight_dose_mg += inc
+                    self.phase_dose_mg[self.phase] += inc
+        self.last_stamp_ns = stamp_ns
+        if self._season_day != stamp_ns // _NS_PER_DAY:
+            self._update_season(stamp_ns)
+        # --- hold the new value
+        if topic == 'flight_phase':
+            return self._phase_sample(stamp_ns, value)
+        if topic == 'altitude':
+            if value != self.altitude_m:
+                self.altitude_m = value
+                self._rate_kg_s = None
+        elif topic == 'n1':
+            if value != self.n1_pct:
+                self.n1_pct = value
+                self._rate_kg_s = None
+        elif topic == 'mach':
+            if value != self.mach:
+                self.mach = value
+                self._rate_kg_s = None
+        elif value != self.airport_topic:
+            self.airport_topic = value
+            self._rate_kg_s = None
+        return None
+
+    def _phase_sample(self, stamp_ns: int, phase: str) -> FlightResult | None:
+        previous = self.phase
+        if phase == previous:
+            return None
+        self.phase = phase
+        self._rate_kg_s = None
+        if phase in AIRBORNE_PHASES:
+            if self.airborne_since_ns is None:
+                self.airborne_since_ns = stamp_ns
+            return None
+        since = self.airborne_since_ns
+        self.airborne_since_ns = None
+        if since is None or previous not in AIRBORNE_PHASES:
+            return None
+        if (stamp_ns - since) * 1e-9 < self.config.min_airborne_s:
+            return None  # a bounce: the flight goes on
+        return self._touchdown(stamp_ns)
+
+    def _touchdown(self, stamp_ns: int) -> FlightResult:
+        dose = self.flight_dose_mg
+        result = self.model.advance(dose)
+        self.last_flight_dose_mg = dose
+        self.flight_dose_mg = 0.0
+        self.phase_dose_mg = dict.fromkeys(PHASES, 0.0)
+        self.flights.append({'cycle': result.cycle, 'dose_mg': dose, 'touchdown_ns': stamp_ns,
+                             'airport': self.airport, 'season': self.season})
+        self._ctt_cache = None
+        return result
+
+    # ------------------------------------------------------------ read-outs
+    def result(self) -> FlightResult:
+        """The current deposition state as a :class:`FlightResult` (last cycle's numbers)."""
+        return self.model.result(self.last_flight_dose_mg)
+
+    def wash(self, stamp_ns: int | None = None) -> float:
+        """Record a compressor wash (``wash_recovery_fraction``); mass removed [kg]."""
+        removed = self.model.wash(self.config.wash_recovery_fraction, stamp_ns)
+        self._ctt_cache = None
+        return removed
+
+    def return_flight_dose_mg(self, airport: str | None = None,
+                              season: str | None = None) -> float:
+        """Shipped return-flight dose at an airport and season [mg] (cached)."""
+        airport = airport or self.airport
+        season = season or self.season
+        if season is None:
+            raise HpcFoulError('season: unknown until the first sample (season is auto)')
+        key = (airport, season)
+        dose = self._return_dose_cache.get(key)
+        if dose is None:
+            env = self.environments[airport]
+            dose = flight_dose(self.engine, env, season, self.profile, flow=self.flow).dose_mg
+            self._return_dose_cache[key] = dose
+        return dose
+
+    def cycles_to_threshold(self) -> float:
+        """Flights left until the loss reaches ``wash_threshold_delta_eta``.
+
+        Assumes the current airport and season's return flight from now on
+        (:func:`hpcfoul_ros.core.scenarios.cycles_to_threshold`); ``inf`` if never,
+        ``nan`` while the season is still unknown (auto, no sample yet).
+        """
+        season = self.season
+        if season is None:
+            return math.nan
+        st = self.model.state
+        key = (self.airport, season, st.cycles, len(st.washes), tuple(st.stator_kg),
+               self.config.wash_threshold_delta_eta)
+        if self._ctt_cache is not None and self._ctt_cache[0] == key:
+            return self._ctt_cache[1]
+        value = cycles_to_threshold(self.model.chain, st, self.return_flight_dose_mg(),
+                                    self.config.wash_threshold_delta_eta)
+        self._ctt_cache = (key, value)
+        return value
+

@@ -1,0 +1,286 @@
+"""Helpers for the fouling_node tests: a node subprocess and an in-process probe.
+
+Every rclpy participant here runs on loopback only (ROS_AUTOMATIC_DISCOVERY_RANGE
+= LOCALHOST) and on the domain id the test passes (issue 3 range 11-19).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+import rclpy  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+NODE_START_TIMEOUT_S = 30.0
+
+
+def ros_env(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env.pop('ROS_STATIC_PEERS', None)
+    return env
+
+
+def ros_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return 'true' if v else 'false'
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, str) and v == '':
+        return "''"
+    return str(v)
+
+
+class NodeProcess:
+    """``python -m hpcfoul_ros.node`` as a subprocess with parameters and a namespace."""
+
+    def __init__(self, tmp_path: Path, domain_id: int, params: dict[str, Any],
+                 namespace: str = '', tag: str = 'node') -> None:
+        self.log_path = tmp_path / f'{tag}.{time.monotonic_ns()}.log'
+        cmd = [sys.executable, '-m', 'hpcfoul_ros.node', '--ros-args']
+        if namespace:
+            cmd += ['-r', f'__ns:={namespace}']
+        for k, v in params.items():
+            cmd += ['-p', f'{k}:={ros_value(v)}']
+        self._log = open(self.log_path, 'w')
+        self.proc = subprocess.Popen(cmd, env=ros_env(domain_id), stdout=self._log,
+                                     stderr=subprocess.STDOUT)
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def kill(self) -> None:
+        if self.alive():
+            self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait(10)
+
+    def stop(self) -> int:
+        if self.alive():
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._log.close()
+        return self.proc.returncode
+
+    def log(self) -> str:
+        if not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text()
+
+
+def run_node(domain_id: int, params: dict[str, Any], timeout: float = 60.0,
+             ) -> subprocess.CompletedProcess:
+    """Run the node to completion (start-up failures, replay)."""
+    cmd = [sys.executable, '-m', 'hpcfoul_ros.node', '--ros-args']
+    for k, v in params.items():
+        cmd += ['-p', f'{k}:={ros_value(v)}']
+    return subprocess.run(cmd, env=ros_env(domain_id), capture_output=True, text=True,
+                          timeout=timeout)
+
+
+class Probe:
+    """In-process rclpy participant: publishers, /diagnostics listener, service calls."""
+
+    def __init__(self, domain_id: int) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('probe', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._lock = threading.Condition()
+        self.diagnostics: dict[tuple[str, str], dict[str, Any]] = {}
+        self.stamps: dict[str, int] = {}  # hardware_id -> latest diagnostics header stamp
+        self.diag_count = 0
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
+        self._clients: dict[tuple[str, type], Any] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while not self._stop.is_set():
+                self.executor.spin_once(timeout_sec=0.05)
+        except Exception:  # noqa: BLE001 - shutdown race
+            pass
+
+    def _on_diag(self, msg) -> None:
+        with self._lock:
+            self.diag_count += 1
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            for st in msg.status[:1]:
+                self.stamps[st.hardware_id] = stamp
+            for st in msg.status:
+                self.diagnostics[(st.hardware_id, st.name)] = {
+                    'level': st.level[0] if isinstance(st.level, bytes) else int(st.level),
+                    'message': st.message,
+                    'values': {kv.key: kv.value for kv in st.values},
+                    'received': time.monotonic(),
+                }
+            self._lock.notify_all()
+
+    def wait_diag(self, predicate: Callable[[], Any], timeout: float = 20.0,
+                  what: str = 'diagnostics') -> Any:
+        """Wait (woken by each /diagnostics message) until ``predicate()`` holds."""
+        end = time.monotonic() + timeout
+        with self._lock:
+            while True:
+                got = predicate()
+                if got:
+                    return got
+                left = end - time.monotonic()
+                if left <= 0:
+                    raise AssertionError(f'timed out after {timeout:g} s waiting for {what}')
+                self._lock.wait(min(left, 0.1))
+
+    def samples(self, hardware_id: str) -> int:
+        st = self.diagnostics.get((hardware_id, 'fouling_node: flight dose'))
+        return -1 if st is None else int(st['values']['samples'])
+
+    def lockstep(self, hardware_id: str, per_step: int = 4, base: int = 0,
+                 timeout: float = 20.0) -> Callable:
+        """A ``sync`` for :func:`publish_samples`: wait until the node saw each tick and
+        took each step's samples (needs a small ``diagnostics_period_s``)."""
+
+        deadline: list[float] = []
+
+        def sync(kind: str, index: int, smp) -> bool:
+            if kind == 'clock':
+                if not deadline or index != deadline[1]:
+                    deadline[:] = [time.monotonic() + timeout, index]
+                left = deadline[0] - time.monotonic()
+                try:
+                    self.wait_diag(lambda: self.stamps.get(hardware_id, -1) >= smp.stamp_ns,
+                                   min(0.25, max(left, 0.0)), f'node clock {smp.stamp_ns}')
+                except AssertionError:
+                    if left <= 0:
+                        raise AssertionError(f'timed out after {timeout:g} s waiting for the '
+                                             f'node clock to reach {smp.stamp_ns}') from None
+                    return False
+                return True
+            else:
+                want = base + per_step * (index + 1)
+                self.wait_diag(lambda: self.samples(hardware_id) >= want, timeout,
+                               f'{want} samples')
+            return True
+
+        return sync
+
+    def status(self, hardware_id: str, name: str) -> dict[str, Any] | None:
+        with self._lock:
+            return self.diagnostics.get((hardware_id, name))
+
+
+    def value(self, hardware_id: str, name: str, key: str) -> str | None:
+        st = self.status(hardware_id, name)
+        return None if st is None else st['values'].get(key)
+
+    def wait_for(self, predicate: Callable[[], Any], timeout: float = 20.0,
+                 what: str = 'condition') -> Any:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            got = predicate()
+            if got:
+                return got
+            time.sleep(0.05)
+        raise AssertionError(f'timed out after {timeout:g} s waiting for {what}')
+
+    def wait_fresh(self, hardware_id: str, name: str, timeout: float = 10.0,
+                   ) -> dict[str, Any]:
+        """Wait for a status published after now."""
+        t0 = time.monotonic()
+        return self.wait_for(lambda: (s := self.status(hardware_id, name)) and
+                             s['received'] > t0 and s, timeout, f'fresh {name!r}')
+
+    def publisher_node(self, namespace: str = '') -> Any:
+        node = rclpy.create_node('driver', namespace=namespace or None, context=self.context)
+        return node
+
+    def subscriber_gids(self, topics: list[str]) -> dict[str, set[bytes]]:
+        """Graph view: gids of the subscriptions on each topic."""
+        return {t: {bytes(i.endpoint_gid) for i in self.node.get_subscriptions_info_by_topic(t)}
+                for t in topics}
+
+    def wait_new_subscribers(self, old: dict[str, set[bytes]],
+                             timeout: float = NODE_START_TIMEOUT_S) -> None:
+        """Wait until every topic of ``old`` has a subscription not in ``old`` (a restarted
+        node: a SIGKILLed participant's endpoints linger until their lease expires)."""
+        def fresh() -> bool:
+            now = self.subscriber_gids(list(old))
+            return all(now[t] - old[t] for t in old)
+
+        self.wait_for(fresh, timeout, 'the restarted node to subscribe')
+        time.sleep(0.2)  # matching follows discovery closely
+
+    def wait_subscribed(self, pubs: dict, timeout: float = NODE_START_TIMEOUT_S) -> None:
+        self.wait_for(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()),
+                      timeout, 'the node to subscribe')
+
+    def call_trigger(self, service: str, timeout: float = 10.0) -> Any:
+        from std_srvs.srv import Trigger
+
+        cli = self._client(Trigger, service)
+        if not cli.wait_for_service(timeout_sec=timeout):
+            raise AssertionError(f'service {service} not available')
+        fut = cli.call_async(Trigger.Request())
+        self.wait_for(fut.done, timeout, f'{service} response')
+        return fut.result()
+
+    def set_parameters(self, node_fqn: str, values: dict[str, Any], timeout: float = 10.0,
+                       ) -> list:
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        cli = self._client(SetParameters, f'{node_fqn}/set_parameters')
+        if not cli.wait_for_service(timeout_sec=timeout):
+            raise AssertionError(f'{node_fqn}/set_parameters not available')
+        req = SetParameters.Request()
+        req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+        fut = cli.call_async(req)
+        self.wait_for(fut.done, timeout, 'set_parameters response')
+        return list(fut.result().results)
+
+    def latched(self, topic: str, msg_type: type, timeout: float = 10.0) -> Any:
+        """Subscribe transient-local and return the first (latched) message."""
+        got: list = []
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(msg_type, topic, got.append, qos)  # kept until close
+        self.wait_for(lambda: got, timeout, f'latched {topic}')
+        return got[0]
+
+    def _client(self, srv_type: type, name: str) -> Any:
+        # Clients are kept (never destroyed while the spin thread waits on them).
+        key = (name, srv_type)
+        if key not in self._clients:
+            self._clients[key] = self.node.create_client(srv_type, name)
+        return self._clients[key]
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def read_state(path: Path) -> dict[str, Any]:
+    return json.loads(Path(path).read_text())
