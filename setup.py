@@ -36,6 +36,7 @@ setup(
         'console_scripts': [
             'hpcfoul = hpcfoul_ros.cli:main',
             'fouling_node = hpcfoul_ros.node:main',
+            'bag_player = hpcfoul_ros.bag_player:main',
         ],
     },
 )

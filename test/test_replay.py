@@ -1,0 +1,243 @@
+"""Node bag replay, ``hpcfoul replay`` and live via ``bag_player`` agree (issue 4).
+
+Every rclpy process here runs on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
+with its own ROS_DOMAIN_ID from this file's range 21-29.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from mcap_ros2.reader import read_ros2_messages
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from hpcfoul_ros.cli_bags import write_flight_bag
+from hpcfoul_ros.core.environment import default_environments
+from hpcfoul_ros.core.flight_profile import default_flight_profile
+from hpcfoul_ros.core.flight_synthesis import parse_start, synthesize_flights
+
+BIN = Path(sys.executable).parent
+TS = get_typestore(Stores.ROS2_JAZZY)
+STD_TYPES = {'flight_phase': 'std_msgs/msg/String', 'altitude': 'std_msgs/msg/Float64',
+             'n1': 'std_msgs/msg/Float32', 'mach': 'std_msgs/msg/Float32',
+             'airport': 'std_msgs/msg/String'}
+
+
+def ros_env(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env.pop('ROS_STATIC_PEERS', None)
+    return env
+
+
+def node_cmd(**params) -> list[str]:
+    cmd = [str(BIN / 'fouling_node'), '--ros-args']
+    for k, v in params.items():
+        v = ('true' if v else 'false') if isinstance(v, bool) else v
+        cmd += ['-p', f'{k}:={v}']
+    return cmd
+
+
+def node_replay(bag: Path, state: Path, domain_id: int, **params) -> subprocess.CompletedProcess:
+    return subprocess.run(node_cmd(bag=str(bag), state_file=str(state), **params),
+                          env=ros_env(domain_id), capture_output=True, text=True, timeout=300)
+
+
+def offline_replay(bag: Path, state: Path, *extra: str) -> dict:
+    res = subprocess.run([sys.executable, '-m', 'hpcfoul_ros.cli', 'replay', str(bag),
+                          '--state-file', str(state), '--json', *extra],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    return json.loads(res.stdout)
+
+
+def tracker_of(state: Path) -> dict:
+    return json.loads(state.read_text())['tracker']
+
+
+def streams(flights: int, start: str = '2026-07-01T05:00:00Z', **kw):
+    return synthesize_flights(default_flight_profile(), default_environments(), 'RAK',
+                              parse_start(start), flights, **kw)
+
+
+@pytest.fixture(scope='module')
+def rak_bag(tmp_path_factory):
+    return write_flight_bag(streams(3), tmp_path_factory.mktemp('bags') / 'rak3')
+
+
+def test_node_replay_equals_offline(tmp_path, rak_bag):
+    node_state, cli_state = tmp_path / 'node.json', tmp_path / 'cli.json'
+    out = tmp_path / 'output'
+    res = node_replay(rak_bag, node_state, 25, record_output=str(out))
+    assert res.returncode == 0, res.stderr + res.stdout
+    rep = offline_replay(rak_bag, cli_state)
+    node, cli = tracker_of(node_state), tracker_of(cli_state)
+    # One code path: the deposition state is identical, not merely close.
+    assert node['engine_state'] == cli['engine_state']
+    assert node['flights'] == cli['flights']
+    assert node['engine_state']['cycles'] == rep['cycles'] == 3
+    assert node['flight_dose_mg'] == cli['flight_dose_mg']
+
+    # record_output: readable by rosbags AnyReader and mcap-ros2-support, same counts.
+    counts: dict[str, int] = {}
+    last_eta = None
+    with AnyReader([out], default_typestore=TS) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        for conn, _t, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            if conn.topic.endswith('/hpc_efficiency'):
+                last_eta = msg.data
+    assert types['/diagnostics'] == 'diagnostic_msgs/msg/DiagnosticArray'
+    assert types['/fouling_node/hpc_efficiency'] == 'std_msgs/msg/Float64'
+    assert types['/fouling_node/stage_deposition'] == 'std_msgs/msg/Float64MultiArray'
+    assert counts['/diagnostics'] > 3
+    assert last_eta == pytest.approx(rep['eta_hpc'], rel=1e-15)
+    mcounts: dict[str, int] = {}
+    for m in read_ros2_messages(str(next(out.glob('*.mcap')))):
+        assert m.schema.name == types[m.channel.topic]
+        mcounts[m.channel.topic] = mcounts.get(m.channel.topic, 0) + 1
+    assert mcounts == counts
+
+
+def test_node_replay_single_mcap(tmp_path, rak_bag):
+    one = write_flight_bag(streams(3), tmp_path / 'rak3.mcap', single_file=True)
+    assert node_replay(one, tmp_path / 'n.json', 26).returncode == 0
+    offline_replay(rak_bag, tmp_path / 'c.json')
+    assert (tracker_of(tmp_path / 'n.json')['engine_state']
+            == tracker_of(tmp_path / 'c.json')['engine_state'])
+
+
+def test_rosbags_writer_bag_replays_same(tmp_path, rak_bag):
+    # A bag written by rosbags' own Writer (typestore serialisation, absolute topic
+    # names as ros2 bag record stores them), not by the project's writer.
+    s = streams(3)
+    path = tmp_path / 'rosbags_written'
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {t: w.add_connection(f'/{t}', STD_TYPES[t], typestore=TS) for t in STD_TYPES}
+        for topic, stamp, value in s.messages():
+            typ = STD_TYPES[topic]
+            w.write(conns[topic], stamp,
+                    TS.serialize_cdr(TS.types[typ](data=value), typ).tobytes())
+    res = node_replay(path, tmp_path / 'node.json', 27)
+    assert res.returncode == 0, res.stderr
+    offline_replay(path, tmp_path / 'cli.json')
+    offline_replay(rak_bag, tmp_path / 'ours.json')
+    node, cli, ours = (tracker_of(tmp_path / n) for n in ('node.json', 'cli.json', 'ours.json'))
+    assert node['engine_state'] == cli['engine_state'] == ours['engine_state']
+    assert node['engine_state']['cycles'] == 3
+
+
+@pytest.mark.parametrize('damage, message', [
+    ('truncate', 'truncated MCAP'), ('corrupt', 'corrupt'),
+    ('missing_topic', 'required topic(s) missing: n1'),
+    ('wrong_type', 'altitude has type std_msgs/msg/String'),
+    ('unknown_storage', "unknown storage_identifier 'parquet'")])
+def test_node_replay_unreadable_bag_state_untouched(tmp_path, rak_bag, damage, message):
+    from hpcfoul_ros.bag_io import FlightBagWriter, iter_bag_samples
+
+    state = tmp_path / 'engine.json'
+    assert node_replay(rak_bag, state, 28).returncode == 0
+    before = state.read_bytes()
+    bad = tmp_path / 'bad'
+    if damage in ('missing_topic', 'wrong_type'):
+        with FlightBagWriter(bad) as w:
+            for topic, t, v in iter_bag_samples(rak_bag):
+                if damage == 'missing_topic' and topic == 'n1':
+                    continue
+                if damage == 'wrong_type' and topic == 'altitude':
+                    w.write_sample(topic, t, str(v), 'std_msgs/msg/String')
+                else:
+                    w.write_sample(topic, t, v)
+    else:
+        shutil.copytree(rak_bag, bad)
+        mcap = next(bad.glob('*.mcap'))
+        data = bytearray(mcap.read_bytes())
+        if damage == 'truncate':
+            mcap.write_bytes(bytes(data[:len(data) // 2]))
+        elif damage == 'corrupt':
+            # In the last chunk: after touchdowns the node would have checkpointed.
+            from hpcfoul_ros.bag_io import _McapFile
+            segments = _McapFile(mcap).segments
+            assert len(segments) >= 2
+            at = segments[-1].offset + segments[-1].length // 2
+            data[at:at + 256] = bytes((i * 97 + 13) % 256 for i in range(256))
+            mcap.write_bytes(bytes(data))
+        else:
+            meta = bad / 'metadata.yaml'
+            meta.write_text(meta.read_text().replace('storage_identifier: mcap',
+                                                     'storage_identifier: parquet'))
+    res = node_replay(bad, state, 28)
+    assert res.returncode != 0
+    assert message in res.stderr + res.stdout
+    assert state.read_bytes() == before
+
+
+def test_live_via_bag_player_within_one_percent(tmp_path):
+    # One RAK JJA flight played live at 100x real time with /clock; the node stamps
+    # samples with sim time. max_sample_gap_s 60 s of sim time = 0.6 s of wall time, so
+    # a scheduling stall on this shared machine does not drop an interval (the bag's
+    # own sampling is 1 s, so the offline result does not depend on this setting).
+    bag = write_flight_bag(streams(1), tmp_path / 'one')
+    ref = offline_replay(bag, tmp_path / 'offline.json', '--max-sample-gap', '60')
+    state = tmp_path / 'live.json'
+    log = (tmp_path / 'node.log').open('w')
+    node = subprocess.Popen(node_cmd(use_sim_time=True, state_file=str(state),
+                                     max_sample_gap_s=60.0),
+                            env=ros_env(29), stdout=log, stderr=subprocess.STDOUT)
+    try:
+        time.sleep(1.0)
+        player = subprocess.run([str(BIN / 'bag_player'), str(bag), '--rate', '100',
+                                 '--wait', '20'], env=ros_env(29), capture_output=True,
+                                text=True, timeout=240)
+        assert player.returncode == 0, player.stderr
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline:
+            if state.is_file() and tracker_of(state)['engine_state']['cycles'] >= 1:
+                break
+            time.sleep(0.2)
+    finally:
+        node.send_signal(2)
+        try:
+            node.wait(15)
+        except subprocess.TimeoutExpired:
+            node.kill()
+            node.wait(5)
+        log.close()
+    live = tracker_of(state)
+    assert live['engine_state']['cycles'] == ref['cycles'] == 1
+    ref_dose = ref['flights'][0]['dose_mg']
+    assert live['flights'][0]['dose_mg'] == pytest.approx(ref_dose, rel=0.01)
+    for j, st in enumerate(ref['stages']):
+        assert live['engine_state']['stator_kg'][j] * 1e6 == pytest.approx(
+            st['stator_mg_per_blade'], rel=0.01)
+
+
+def test_bag_player_unreadable_bag_exits_nonzero(tmp_path, rak_bag):
+    bad = tmp_path / 'cut.mcap'
+    src = next(rak_bag.glob('*.mcap')).read_bytes()
+    bad.write_bytes(src[:len(src) // 3])
+    res = subprocess.run([str(BIN / 'bag_player'), str(bad)], env=ros_env(21),
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2
+    assert res.stderr.strip().startswith('bag_player: error: ') and 'truncated MCAP' in res.stderr
+
+
+def test_bag_player_raw_stream_is_the_bag(rak_bag):
+    # The player's raw stream carries the same messages, in the same order, as the reader.
+    from hpcfoul_ros.bag_io import iter_bag_samples
+    from hpcfoul_ros.bag_player import bag_topic_types, iter_raw_messages
+
+    assert bag_topic_types(rak_bag) == STD_TYPES
+    raw = [(topic, t) for topic, _typ, t, _data in iter_raw_messages(rak_bag)]
+    assert raw == [(topic, t) for topic, t, _v in iter_bag_samples(rak_bag)]
