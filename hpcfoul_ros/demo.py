@@ -1,10 +1,12 @@
 """``make demo``: the shipped default scenario end to end.
 
 Prints the clean baseline and the Marrakech annualised milestones against the
-in-service references (paper Table cycle_milestones), then runs ``fouling_node``
-over one shipped RAK JJA return flight, driven live by
-:mod:`hpcfoul_ros.flight_publisher` on simulated time (``/clock``, accelerated),
-and prints the node's final diagnostics.
+in-service references (paper Table cycle_milestones), then replays the shipped
+bag ``bags/rak_jja_day`` (one RAK summer day, four return flights) through
+``fouling_node`` and prints the node's final diagnostics, and the offline twin
+``hpcfoul replay`` of the same bag. ``python -m hpcfoul_ros.demo --live`` instead
+drives the node live over one flight with :mod:`hpcfoul_ros.flight_publisher` on
+simulated time (``/clock``, accelerated).
 """
 
 from __future__ import annotations
@@ -20,7 +22,51 @@ from pathlib import Path
 
 from .cli import main as cli_main
 
-SPEEDUP = 100.0  # sim time over real time for the node demo
+SPEEDUP = 100.0  # sim time over real time for the live node demo
+DEMO_BAG = Path(__file__).resolve().parent.parent / 'bags' / 'rak_jja_day'
+
+
+def _print_diagnostics(msg) -> None:
+    for st in msg.status:
+        code = st.level if isinstance(st.level, int) else st.level[0]  # rosbags / rclpy
+        level = {0: 'OK', 1: 'WARN', 2: 'ERROR'}.get(code, str(code))
+        print(f'  [{level}] {st.name} (hardware_id {st.hardware_id}): {st.message}')
+        for kv in st.values:
+            print(f'      {kv.key:<22} {kv.value}')
+
+
+def run_replay_demo(bag: Path = DEMO_BAG) -> int:
+    """Replay ``bag`` through ``fouling_node`` and print its final diagnostics.
+
+    The node records what it publishes (``record_output``); the last DiagnosticArray
+    is read back from that recording, so nothing depends on DDS discovery timing.
+    """
+    from rosbags.highlevel import AnyReader
+
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env.setdefault('ROS_DOMAIN_ID', '41')
+    tmp = Path(tempfile.mkdtemp(prefix='hpcfoul_demo_'))
+    state = tmp / 'demo_engine.state.json'
+    recording = tmp / 'node_output'
+    cmd = [sys.executable, '-m', 'hpcfoul_ros.node', '--ros-args', '-p', f'bag:={bag}',
+           '-p', 'engine_id:=demo_engine', '-p', f'state_file:={state}',
+           '-p', f'record_output:={recording}']
+    t0 = time.monotonic()
+    rc = subprocess.run(cmd, env=env, timeout=600).returncode
+    print(f'  node replay exit code {rc} ({time.monotonic() - t0:.1f} s)')
+    if rc != 0:
+        return rc
+    with AnyReader([recording]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/diagnostics']
+        last = None
+        for conn, _stamp, raw in reader.messages(connections=conns):
+            last = (conn, raw)
+        if last is None:
+            print('  no diagnostics recorded by fouling_node', file=sys.stderr)
+            return 1
+        _print_diagnostics(reader.deserialize(last[1], last[0].msgtype))
+    print(f'  state file: {state}\n  node output bag: {recording}')
+    return 0
 
 
 def run_node_demo(speedup: float = SPEEDUP) -> int:
@@ -78,12 +124,7 @@ def run_node_demo(speedup: float = SPEEDUP) -> int:
         publish_samples(probe, samples, speedup, publishers=pubs, sync=lockstep)
         print(f'  ({len(samples)} s of flight in {time.monotonic() - t0:.1f} s)')
         time.sleep(0.5)
-        msg = latest['msg']
-        for st in msg.status:
-            level = {0: 'OK', 1: 'WARN', 2: 'ERROR'}.get(st.level[0], str(st.level[0]))
-            print(f'  [{level}] {st.name} (hardware_id {st.hardware_id}): {st.message}')
-            for kv in st.values:
-                print(f'      {kv.key:<22} {kv.value}')
+        _print_diagnostics(latest['msg'])
         print(f'  state file: {tmp / "demo_engine.state.json"}')
     finally:
         stop.set()
@@ -102,15 +143,21 @@ def run_node_demo(speedup: float = SPEEDUP) -> int:
     return rc
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    live = '--live' in (sys.argv[1:] if argv is None else argv)
     print('== hpcfoul baseline ==')
     rc = cli_main(['baseline'])
     print('\n== Marrakech (RAK) annualised milestones ==')
     rc = rc or cli_main(['milestones', '--airport', 'RAK', '--annualised'])
     print('\n== core: one RAK JJA return flight ==')
     rc = rc or cli_main(['dose', '--airport', 'RAK', '--season', 'JJA'])
-    print('\n== fouling_node over one RAK JJA return flight (live topics, sim time) ==')
-    rc = rc or run_node_demo()
+    if live:
+        print('\n== fouling_node over one RAK JJA return flight (live topics, sim time) ==')
+        return rc or run_node_demo()
+    print(f'\n== fouling_node replaying {DEMO_BAG.name} (one RAK JJA day, 4 flights) ==')
+    rc = rc or run_replay_demo()
+    print(f'\n== offline twin: hpcfoul replay {DEMO_BAG.name} ==')
+    rc = rc or cli_main(['replay', str(DEMO_BAG)])
     return rc
 
 
