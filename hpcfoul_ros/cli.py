@@ -10,7 +10,6 @@ import argparse
 import csv
 import importlib
 import json
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,15 +24,16 @@ from .core.errors import HpcFoulError
 from .core.flight_profile import load_flight_profile
 from .core.model import MG, ChainModel
 from .core.parameters import load_engine
-from .core.scenarios import annualised, milestones, season_doses_mg, validate_dose_sequence
+from .core.scenarios import (
+    REFERENCE_MILESTONES,
+    annualised,
+    milestones,
+    season_doses_mg,
+    validate_dose_sequence,
+)
+from .jsonable import jsonable
 
 __all__ = ['main']
-
-# Table cycle_milestones: in-service reference samples (Richardson 1979; Sallee 1978).
-REFERENCE_MILESTONES = {
-    'Richardson et al. (1979)': {'N25': 96, 'N50': 232, 'N75': 463, 'N90': 769},
-    'Sallee (1978)': {'N25': 136, 'N50': 327, 'N75': 653, 'N90': 1085},
-}
 
 # Modules adding subcommands: each defines ``register(sub, common)`` that adds its
 # parsers with ``set_defaults(func=...)``; ``func(args)`` returns the JSON object.
@@ -59,21 +59,6 @@ class Context:
         self.profile = load_flight_profile(args.flight_profile)
         self.flow = load_mass_flow(args.engine_deck, self.engine.mass_flow)
         self.chain = ChainModel(self.engine)
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        x = float(obj)
-        return x if math.isfinite(x) else (None if math.isnan(x) else str(x))
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
 
 
 def cmd_baseline(args: argparse.Namespace) -> dict[str, Any]:
@@ -305,7 +290,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 130
     if args.json:
-        print(json.dumps(_jsonable(out)))
+        print(json.dumps(jsonable(out)))
     return 0
 
 

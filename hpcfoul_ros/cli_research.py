@@ -23,6 +23,7 @@ from .core.calibration import (
 )
 from .core.environment import SEASONS
 from .core.errors import HpcFoulError
+from .jsonable import jsonable
 from .report import REFERENCE_MILESTONES, route_study, season_study, write_report
 
 __all__ = ['register']
@@ -144,7 +145,7 @@ def cmd_calibrate(args: argparse.Namespace) -> dict[str, Any]:
             _plot_calibration(result, plot, cfg)
             files['plot'] = str(plot)
             summary['files'] = files
-            (out / 'calibration.json').write_text(json.dumps(_plain(summary), indent=1),
+            (out / 'calibration.json').write_text(json.dumps(jsonable(summary), indent=1),
                                                   encoding='utf-8')
         except OSError as err:
             raise HpcFoulError(f'--out {out}: cannot write ({err.strerror or err})') from err
@@ -160,11 +161,6 @@ def cmd_calibrate(args: argparse.Namespace) -> dict[str, Any]:
         if out is not None:
             print(f'  objective surfaces and plot in {out}')
     return summary
-
-
-def _plain(obj: Any) -> Any:
-    from .cli import _jsonable
-    return _jsonable(obj)
 
 
 def _grid_size(cfg: Any, stage: str) -> int:

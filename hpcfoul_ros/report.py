@@ -30,7 +30,8 @@ from .core.errors import HpcFoulError
 from .core.flight_profile import FlightProfile
 from .core.model import ChainModel
 from .core.parameters import EngineParameters
-from .core.scenarios import MILESTONE_LEVELS, annualised, season_doses_mg
+from .core.scenarios import MILESTONE_LEVELS, REFERENCE_MILESTONES, annualised, season_doses_mg
+from .jsonable import jsonable
 
 __all__ = [
     'PHASE_GROUPS',
@@ -42,12 +43,6 @@ __all__ = [
     'season_study',
     'write_report',
 ]
-
-# Table cycle_milestones: in-service reference samples.
-REFERENCE_MILESTONES: dict[str, dict[str, int]] = {
-    'Richardson et al. (1979)': {'N25': 96, 'N50': 232, 'N75': 463, 'N90': 769},
-    'Sallee (1978)': {'N25': 136, 'N50': 327, 'N75': 653, 'N90': 1085},
-}
 
 # Fig. per_flight_hpc_inlet_dose stacks four segments; the profile's phases map onto them
 # (the airborne departure phases into "climb", the arrival phases into "descent").
@@ -165,28 +160,13 @@ def profile_study(ctx: ModelContext, airports: Sequence[str] = ('LPA', 'RAK', 'P
 SEASON_COLOURS = {'DJF': '#1f77b4', 'MAM': '#2ca02c', 'JJA': '#d62728', 'SON': '#ff7f0e'}
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
-
-
 def _save(fig: Any, out: Path, stem: str, data: dict[str, Any]) -> dict[str, str]:
     import matplotlib.pyplot as plt
     png = out / f'{stem}.png'
     js = out / f'{stem}.json'
     try:
         fig.savefig(png, dpi=120)
-        js.write_text(json.dumps(_jsonable(data), indent=1), encoding='utf-8')
+        js.write_text(json.dumps(jsonable(data), indent=1), encoding='utf-8')
     except OSError as err:
         raise HpcFoulError(f'--out {out}: cannot write ({err.strerror or err})') from err
     finally:

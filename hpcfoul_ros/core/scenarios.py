@@ -24,6 +24,7 @@ from .model import MG, ChainModel, EngineState
 
 __all__ = [
     'MILESTONE_LEVELS',
+    'REFERENCE_MILESTONES',
     'AnnualisedResult',
     'annualised',
     'cycles_to_threshold',
@@ -33,6 +34,12 @@ __all__ = [
 ]
 
 MILESTONE_LEVELS: tuple[int, ...] = (25, 50, 75, 90)
+# Paper Table cycle_milestones: in-service reference samples (Richardson et al. 1979,
+# doi:10.2514/6.1979-1234; Sallee 1978, NASA CR-135448).
+REFERENCE_MILESTONES: dict[str, dict[str, int]] = {
+    'Richardson et al. (1979)': {'N25': 96, 'N50': 232, 'N75': 463, 'N90': 769},
+    'Sallee (1978)': {'N25': 136, 'N50': 327, 'N75': 653, 'N90': 1085},
+}
 DEFAULT_FLIGHTS_PER_SEASON = 360
 
 
