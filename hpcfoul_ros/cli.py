@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .core.configio import csv_number, read_csv
 from .core.dose import flight_dose
 from .core.engine_flow import load_mass_flow
 from .core.environment import SEASONS, load_environments
@@ -100,30 +101,12 @@ def cmd_baseline(args: argparse.Namespace) -> dict[str, Any]:
 
 def read_dose_csv(path: str | Path) -> np.ndarray:
     """Per-flight doses [mg] from a CSV with header ``dose_mg``."""
-    p = Path(path)
-    try:
-        with p.open(newline='', encoding='utf-8') as fh:
-            reader = csv.DictReader(fh)
-            if not reader.fieldnames or 'dose_mg' not in reader.fieldnames:
-                raise HpcFoulError(f'{p}: missing column dose_mg (expected header dose_mg)')
-            vals = []
-            for line, rec in enumerate(reader, start=2):
-                raw = (rec.get('dose_mg') or '').strip()
-                try:
-                    vals.append(float(raw))
-                except ValueError as err:
-                    raise HpcFoulError(f'{p}: line {line}: dose_mg {raw!r} is not a number')\
-                        from err
-    except OSError as err:
-        raise HpcFoulError(f'{p}: cannot read ({err.strerror or err})') from err
-    except UnicodeDecodeError as err:
-        raise HpcFoulError(f'{p}: not UTF-8 text') from err
-    if not vals:
-        raise HpcFoulError(f'{p}: no dose rows')
+    rows = read_csv(path, ('dose_mg',))
+    vals = [csv_number(str(path), line, 'dose_mg', rec) for line, rec in rows]
     try:
         return validate_dose_sequence(vals)
     except HpcFoulError as err:
-        raise HpcFoulError(f'{p}: {err}') from None
+        raise HpcFoulError(f'{path}: {err}') from None
 
 
 CHAIN_COLUMNS = (['cycle', 'dose_mg', 'eta_hpc', 'delta_eta', 'd_overall']

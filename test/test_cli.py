@@ -89,12 +89,12 @@ def test_error_missing_file(tmp_path, capsys):
 
 
 @pytest.mark.parametrize('content,pattern', [
-    ('dose\n1\n', 'missing column dose_mg'),
+    ('dose\n1\n', r'missing column\(s\) dose_mg; expected header dose_mg'),
     ('dose_mg\nabc\n', "line 2: dose_mg 'abc' is not a number"),
     ('dose_mg\n1\n-5\n', r'row 2 = -5\.0 is outside the valid range \[0, inf\)'),
     ('dose_mg\nnan\n', r'row 1 = nan is outside the valid range'),
     ('dose_mg\ninf\n', r'row 1 = inf is outside the valid range'),
-    ('dose_mg\n', 'no dose rows'),
+    ('dose_mg\n', 'no data rows'),
 ])
 def test_error_malformed_csv(tmp_path, capsys, content, pattern):
     p = tmp_path / 'd.csv'

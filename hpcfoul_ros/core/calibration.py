@@ -39,7 +39,6 @@ Layer-1 integral is computed once and scaled.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -49,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from .bridge import correction_factors, deterioration_driver
-from .configio import ConfigReader, load_yaml, package_config_dir
+from .configio import ConfigReader, csv_number, load_yaml, package_config_dir, read_csv
 from .deposition import DepositionConstants, deposition_step
 from .engine_flow import MassFlowModel
 from .environment import SEASONS, EnvironmentSet
@@ -204,25 +203,11 @@ def _milestone_key(src: str, key: object) -> str:
 
 
 def _read_reference_csv(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    try:
-        with path.open(newline='', encoding='utf-8') as fh:
-            reader = csv.DictReader(fh)
-            names = reader.fieldnames or []
-            for col in ('cycle', 'd_overall'):
-                if col not in names:
-                    raise HpcFoulError(f'{path}: missing column {col} (expected header '
-                                       'cycle,d_overall[,weight])')
-            rows = []
-            for line, rec in enumerate(reader, start=2):
-                try:
-                    rows.append((float(rec['cycle']), float(rec['d_overall']),
-                                 float(rec.get('weight') or 1.0)))
-                except (TypeError, ValueError) as err:
-                    raise HpcFoulError(f'{path}: line {line}: not a number ({err})') from err
-    except OSError as err:
-        raise HpcFoulError(f'{path}: cannot read ({err.strerror or err})') from err
-    if not rows:
-        raise HpcFoulError(f'{path}: no reference rows')
+    rows = []
+    for line, rec in read_csv(path, ('cycle', 'd_overall')):
+        weight = csv_number(str(path), line, 'weight', rec) if rec.get('weight') else 1.0
+        rows.append((csv_number(str(path), line, 'cycle', rec),
+                     csv_number(str(path), line, 'd_overall', rec), weight))
     arr = np.asarray(rows)
     return arr[:, 0], arr[:, 1], arr[:, 2]
 

@@ -6,6 +6,8 @@ user editing ``config/*.yaml`` is told exactly what to fix.
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 from pathlib import Path
 from typing import Any
@@ -14,7 +16,8 @@ import yaml
 
 from .errors import HpcFoulError, check_range
 
-__all__ = ['ConfigReader', 'load_yaml', 'package_config_dir']
+__all__ = ['ConfigReader', 'csv_number', 'load_yaml', 'package_config_dir', 'read_csv',
+           'read_text']
 
 
 def package_config_dir() -> Path:
@@ -31,15 +34,49 @@ def package_config_dir() -> Path:
                        'or under <prefix>/share/hpcfoul_ros/config')
 
 
-def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Load a YAML mapping, raising :class:`HpcFoulError` naming the file on any problem."""
+def read_text(path: str | Path) -> str:
+    """A UTF-8 text file's content, or :class:`HpcFoulError` naming the file."""
     p = Path(path)
     try:
-        text = p.read_text(encoding='utf-8')
+        return p.read_text(encoding='utf-8')
     except OSError as err:
         raise HpcFoulError(f'{p}: cannot read ({err.strerror or err})') from err
     except UnicodeDecodeError as err:
         raise HpcFoulError(f'{p}: not UTF-8 text') from err
+
+
+def read_csv(path: str | Path, required: tuple[str, ...],
+             ) -> list[tuple[int, dict[str, str]]]:
+    """Rows of a CSV file with a header as ``(line number, record)``.
+
+    Raises :class:`HpcFoulError` naming the file when it cannot be read, is not text,
+    lacks one of the ``required`` columns or has no data row.
+    """
+    p = Path(path)
+    reader = csv.DictReader(io.StringIO(read_text(p), newline=''))
+    missing = [c for c in required if c not in (reader.fieldnames or [])]
+    if missing:
+        raise HpcFoulError(f'{p}: missing column(s) {", ".join(missing)}; expected header '
+                           f'{",".join(required)}')
+    rows = list(enumerate(reader, start=2))
+    if not rows:
+        raise HpcFoulError(f'{p}: no data rows')
+    return rows
+
+
+def csv_number(source: str, line: int, column: str, record: dict[str, str]) -> float:
+    """``record[column]`` as a float, else :class:`HpcFoulError` naming file, line, column."""
+    raw = (record.get(column) or '').strip()
+    try:
+        return float(raw)
+    except ValueError as err:
+        raise HpcFoulError(f'{source}: line {line}: {column} {raw!r} is not a number') from err
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Load a YAML mapping, raising :class:`HpcFoulError` naming the file on any problem."""
+    p = Path(path)
+    text = read_text(p)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:

@@ -7,7 +7,6 @@ s.3; :class:`DeckMassFlow` reads a user's deck from CSV.
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 from typing import Protocol
 
@@ -23,6 +22,7 @@ from .atmosphere import (
     total_pressure,
     total_temperature,
 )
+from .configio import csv_number, read_csv
 from .errors import HpcFoulError
 from .parameters import MassFlowSurrogateParameters
 
@@ -99,27 +99,13 @@ class DeckMassFlow:
 
 
 def _read_deck(path: Path) -> np.ndarray:
-    try:
-        with path.open(newline='', encoding='utf-8') as fh:
-            reader = csv.DictReader(fh)
-            missing = [c for c in DeckMassFlow.COLUMNS if c not in (reader.fieldnames or [])]
-            if missing:
-                raise HpcFoulError(f'{path}: missing column(s) {", ".join(missing)}; expected '
-                                   f'header {",".join(DeckMassFlow.COLUMNS)}')
-            rows = []
-            for line, rec in enumerate(reader, start=2):
-                try:
-                    vals = [float(rec[c]) for c in DeckMassFlow.COLUMNS]
-                except (TypeError, ValueError) as err:
-                    raise HpcFoulError(f'{path}: line {line}: not a number ({err})') from err
-                if not np.all(np.isfinite(vals)) or vals[3] < 0:
-                    raise HpcFoulError(f'{path}: line {line}: values must be finite and '
-                                       'total_flow_kg_s >= 0')
-                rows.append(vals)
-    except OSError as err:
-        raise HpcFoulError(f'{path}: cannot read ({err.strerror or err})') from err
-    if not rows:
-        raise HpcFoulError(f'{path}: no data rows')
+    rows = []
+    for line, rec in read_csv(path, DeckMassFlow.COLUMNS):
+        vals = [csv_number(str(path), line, c, rec) for c in DeckMassFlow.COLUMNS]
+        if not np.all(np.isfinite(vals)) or vals[3] < 0:
+            raise HpcFoulError(f'{path}: line {line}: values must be finite and '
+                               'total_flow_kg_s >= 0')
+        rows.append(vals)
     return np.asarray(rows)
 
 

@@ -26,7 +26,6 @@ conversion with ``nccopy -k classic in.nc out.nc``.
 
 from __future__ import annotations
 
-import csv
 import datetime as _dt
 import re
 from collections.abc import Sequence
@@ -35,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from .configio import csv_number, read_csv
 from .environment import SEASONS, UG_M3, AirportEnvironment, EnvironmentSet
 from .errors import HpcFoulError, check_range
 
@@ -92,36 +92,20 @@ def read_profile_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """
     p = Path(path)
     rows: dict[str, dict[float, float]] = {}
-    try:
-        with p.open(newline='', encoding='utf-8') as fh:
-            reader = csv.DictReader(fh)
-            missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or [])]
-            if missing:
-                raise HpcFoulError(f'{p}: missing column(s) {", ".join(missing)}; expected '
-                                   f'header {",".join(CSV_COLUMNS)}')
-            for line, rec in enumerate(reader, start=2):
-                season = (rec['season'] or '').strip()
-                if season not in (*SEASONS, 'all'):
-                    raise HpcFoulError(f'{p}: line {line}: season {season!r} is not one of '
-                                       f'{", ".join(SEASONS)}, all')
-                try:
-                    h = float(rec['height_m'])
-                    c = float(rec['concentration_ug_m3'])
-                except (TypeError, ValueError) as err:
-                    raise HpcFoulError(f'{p}: line {line}: not a number ({err})') from err
-                check_range(f'{p}: line {line}: height_m', h, 0.0, 20000.0)
-                check_range(f'{p}: line {line}: concentration_ug_m3', c, 0.0, 1e6)
-                per = rows.setdefault(season, {})
-                if h in per:
-                    raise HpcFoulError(f'{p}: line {line}: duplicate height_m {h:g} for '
-                                       f'season {season}')
-                per[h] = c
-    except OSError as err:
-        raise HpcFoulError(f'{p}: cannot read ({err.strerror or err})') from err
-    except UnicodeDecodeError as err:
-        raise HpcFoulError(f'{p}: not UTF-8 text') from err
-    if not rows:
-        raise HpcFoulError(f'{p}: no profile rows')
+    for line, rec in read_csv(p, CSV_COLUMNS):
+        season = (rec['season'] or '').strip()
+        if season not in (*SEASONS, 'all'):
+            raise HpcFoulError(f'{p}: line {line}: season {season!r} is not one of '
+                               f'{", ".join(SEASONS)}, all')
+        h = csv_number(str(p), line, 'height_m', rec)
+        c = csv_number(str(p), line, 'concentration_ug_m3', rec)
+        check_range(f'{p}: line {line}: height_m', h, 0.0, 20000.0)
+        check_range(f'{p}: line {line}: concentration_ug_m3', c, 0.0, 1e6)
+        per = rows.setdefault(season, {})
+        if h in per:
+            raise HpcFoulError(f'{p}: line {line}: duplicate height_m {h:g} for '
+                               f'season {season}')
+        per[h] = c
     if 'all' in rows:
         if len(rows) > 1:
             raise HpcFoulError(f'{p}: season: use either "all" or the four seasons, not both')
