@@ -182,9 +182,22 @@ class HpcFoulingModel:
                 np.asarray([self.state.rotor_kg], float))
 
     def performance(self) -> Performance:
-        s, r = self._arrays()
-        p = self.chain.performance(s, r)
-        return Performance(p.f[0], p.d[0], p.eta_hpc[0], p.delta_eta[0], p.d_overall[0])
+        """Layers 2-4 read-out of the current state.
+
+        The result is cached against the state's contents (and the chain), so the
+        many read-outs between two flights (diagnostics at 1 Hz, services) cost a
+        tuple comparison instead of a full stack; the arrays returned are copies.
+        """
+        key = (tuple(self.state.stator_kg), tuple(self.state.rotor_kg))
+        cached = getattr(self, '_perf_cache', None)
+        if cached is None or cached[0] is not self.chain or cached[1] != key:
+            s, r = self._arrays()
+            p = self.chain.performance(s, r)
+            cached = (self.chain, key, Performance(p.f[0], p.d[0], p.eta_hpc[0],
+                                                   p.delta_eta[0], p.d_overall[0]))
+            self._perf_cache = cached
+        p = cached[2]
+        return Performance(p.f.copy(), p.d.copy(), p.eta_hpc, p.delta_eta, p.d_overall)
 
     def result(self, dose_mg: float = 0.0, exit_dose_mg: float = 0.0) -> FlightResult:
         """The current state as a :class:`FlightResult` for the last cycle."""

@@ -1,0 +1,297 @@
+#!/usr/bin/env python3
+"""Engine-flights per second of the chain: pure-Python baseline vs the vectorised core.
+
+Issue 6, item 3. The baseline is a straightforward per-engine, per-flight Python
+loop over the paper's equations (stator, clip, rotor, throughdose, fprogress,
+bridge, chi_eta, chi_zeta, fouled_*, Tout, etaHPC), written here from the
+parameter values, not from the core's functions. The vectorised core is
+:class:`hpcfoul_ros.core.fleet.Fleet` (E engines per numpy pass, eta_HPC and
+d_overall every flight, streaming milestones). Both run on the same inputs:
+E = 10,000 engines, N = 1,500 flights of random seasonal doses (each engine an
+airport of the shipped environments, a random start season, 360 flights per
+season, and a lognormal flight-to-flight factor). The baseline is timed on a
+subset of engines (it is slow) and its numbers are checked against the core on
+that subset, flight by flight.
+
+Usage: ``python bench/bench_chain.py [--quick] [--engines E] [--flights N]``.
+The last line of stdout is one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from hpcfoul_ros.core.engine_flow import load_mass_flow
+from hpcfoul_ros.core.environment import SEASONS, load_environments
+from hpcfoul_ros.core.fleet import Fleet
+from hpcfoul_ros.core.flight_profile import load_flight_profile
+from hpcfoul_ros.core.model import MG, ChainModel
+from hpcfoul_ros.core.parameters import EngineParameters, default_engine
+from hpcfoul_ros.core.scenarios import season_doses_mg
+
+TARGET_RATIO = 100.0  # issue 6
+TARGET_RATE = 5e6  # engine-flights per second, issue 6
+
+
+# --------------------------------------------------------------------------------------
+# Baseline: one engine, one flight at a time, plain floats and the math module.
+# --------------------------------------------------------------------------------------
+def baseline_constants(engine: EngineParameters) -> dict[str, Any]:
+    """Plain-Python constants of the chain from the parameter set (lists of floats)."""
+    dep = engine.deposition
+    det = engine.deterioration
+    st = engine.stacking
+    return {
+        'ns': [float(x) for x in dep.stator_count],
+        'nr': [float(x) for x in dep.rotor_count],
+        'ms_inf': [float(x) for x in dep.stator_saturation_kg],
+        'mr_inf': [float(x) for x in dep.rotor_saturation_kg],
+        'm_model': [float(x) for x in dep.model_saturation_kg],
+        'tau': float(dep.deposition_constant_kg),
+        'gamma_rs': float(dep.rotor_stator_ratio),
+        'beta': float(engine.bridge.exponent),
+        'chi_eta_inf': [float(x) for x in det.chi_eta_inf],
+        'chi_zeta_inf': [float(x) for x in det.chi_zeta_inf],
+        'zeta0': [float(x) for x in st.zeta0],
+        'eta0': [float(x) for x in st.eta0],
+        'psi0': [float(z * e) for z, e in zip(st.zeta0, st.eta0)],
+        'u': [float(x) for x in st.blade_speed_m_s],
+        'cp': float(st.cp_j_kg_k),
+        'gamma_a': float(st.gamma_a),
+        't25': float(st.t25_k),
+    }
+
+
+def baseline_eta(k: dict[str, Any], d: list[float]) -> float:
+    """eta_HPC for the deterioration drivers ``d`` of the fouled stages, Eqs. chi .. etaHPC."""
+    cp, t25 = k['cp'], k['t25']
+    ex = k['gamma_a'] / (k['gamma_a'] - 1.0)
+    temp = t25
+    prod = 1.0
+    work = 0.0
+    for j in range(len(k['u'])):
+        dj = d[j] if j < len(d) else 0.0
+        chi_e = 1.0 + (k['chi_eta_inf'][j] - 1.0) * dj  # Eq. (chi_eta)
+        chi_z = 1.0 + (k['chi_zeta_inf'][j] - 1.0) * dj  # Eq. (chi_zeta)
+        c_eta = 1.0 / k['eta0'][j]
+        c_zeta = 2.0 / k['zeta0'][j]
+        eta_n = c_eta - (c_eta - 1.0) * chi_e  # Eq. (fouled_eta)
+        zeta_n = c_zeta - (c_zeta - 1.0) * chi_z  # Eq. (fouled_zeta)
+        zeta = k['zeta0'][j] * zeta_n
+        psi = k['psi0'][j] * zeta_n * eta_n  # Eq. (fouled_psi)
+        half_u2 = 0.5 * k['u'][j] ** 2
+        prod *= (1.0 + psi * half_u2 / (cp * temp)) ** ex  # stage pressure ratio
+        temp += zeta * half_u2 / cp  # Eq. (Tout), single 1/2 (DESIGN.md s.3)
+        work += zeta * half_u2
+    return cp * t25 * (prod ** (1.0 / ex) - 1.0) / work  # Eq. (etaHPC)
+
+
+def baseline_run(k: dict[str, Any], doses_kg: list[list[float]],
+                 ) -> dict[str, list[list[Any]]]:
+    """Every engine, every flight, in Python; returns per-flight masses, eta and d_overall."""
+    n_st = len(k['ns'])
+    eta_clean = baseline_eta(k, [0.0] * n_st)
+    delta_inf = baseline_eta(k, [1.0] * n_st) - eta_clean
+    out: dict[str, list[list[Any]]] = {'stator_kg': [], 'rotor_kg': [], 'eta_hpc': [],
+                                       'd_overall': []}
+    for seq in doses_kg:
+        ms = [0.0] * n_st
+        mr = [0.0] * n_st
+        hs, hr, he, hd = [], [], [], []
+        for dose in seq:
+            c = dose
+            for j in range(n_st):
+                ns, nr = k['ns'][j], k['nr'][j]
+                # Eq. (stator) minus m_s: n_s (M - m)(1 - exp(-C / (n_s tau))).
+                ds = ns * (k['ms_inf'][j] - ms[j]) * -math.expm1(-c / (ns * k['tau']))
+                ds = min(max(ds, 0.0), c)  # Eq. (clip)
+                ms[j] += ds / ns
+                c -= ds
+                cap = min(k['gamma_rs'] * ms[j], k['mr_inf'][j])  # Eq. (rotor)
+                dr = min(max(nr * (cap - mr[j]), 0.0), c)
+                mr[j] += dr / nr
+                c -= dr  # Eq. (throughdose)
+            d = []
+            for j in range(n_st):
+                f = min((k['ns'][j] * ms[j] + k['nr'][j] * mr[j]) / k['m_model'][j], 1.0)
+                d.append(f ** k['beta'])  # Eqs. (fprogress), (bridge)
+            eta = baseline_eta(k, d)
+            hs.append(list(ms))
+            hr.append(list(mr))
+            he.append(eta)
+            hd.append((eta - eta_clean) / delta_inf)
+        out['stator_kg'].append(hs)
+        out['rotor_kg'].append(hr)
+        out['eta_hpc'].append(he)
+        out['d_overall'].append(hd)
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# Inputs
+# --------------------------------------------------------------------------------------
+def random_seasonal_doses(engine: EngineParameters, n_engines: int, n_flights: int,
+                          seed: int, flights_per_season: int = 360,
+                          spread: float = 0.3) -> tuple[np.ndarray, dict[str, Any]]:
+    """(N, E) per-flight inlet doses [kg]: airport, start season, lognormal variability."""
+    envs = load_environments()
+    prof = load_flight_profile()
+    flow = load_mass_flow(None, engine.mass_flow)
+    codes = envs.codes()
+    table = np.array([[season_doses_mg(engine, envs, a, prof, flow)[s] for s in SEASONS]
+                      for a in codes])
+    rng = np.random.default_rng(seed)
+    airport = rng.integers(len(codes), size=n_engines)
+    start = rng.integers(4, size=n_engines)
+    doses = np.empty((n_flights, n_engines))
+    for n in range(n_flights):
+        season = (start + n // flights_per_season) % 4
+        doses[n] = table[airport, season] * MG
+    doses *= rng.lognormal(0.0, spread, size=doses.shape)
+    info = {'airports': codes, 'dose_by_season_mg': {a: dict(zip(SEASONS, row.tolist()))
+                                                     for a, row in zip(codes, table)}}
+    return doses, info
+
+
+def cpu_model() -> str:
+    try:
+        with open('/proc/cpuinfo', encoding='utf-8') as fh:
+            for line in fh:
+                if line.startswith('model name'):
+                    return line.split(':', 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or 'unknown'
+
+
+def compare(base: dict[str, list], hist: dict[str, np.ndarray]) -> dict[str, float]:
+    """Largest differences baseline vs core over all flights of the subset."""
+    out = {}
+    for key in ('stator_kg', 'rotor_kg', 'eta_hpc'):
+        b = np.asarray(base[key])
+        c = hist[key]
+        scale = np.maximum(np.abs(b), np.finfo(float).tiny)
+        nz = b != 0
+        rel = np.abs(c - b)[nz] / scale[nz]
+        out[f'max_rel_diff_{key}'] = float(rel.max()) if rel.size else 0.0
+        out[f'exact_zero_match_{key}'] = bool(np.all(c[~nz] == 0))
+    out['max_abs_diff_d_overall'] = float(np.max(np.abs(hist['d_overall']
+                                                        - np.asarray(base['d_overall']))))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--quick', action='store_true', help='short run (< 30 s)')
+    ap.add_argument('--engines', type=int, help='fleet size E (default 10000)')
+    ap.add_argument('--flights', type=int, help='flights N (default 1500, quick 150)')
+    ap.add_argument('--baseline-engines', type=int,
+                    help='engines timed in the pure-Python baseline (default 100, quick 8)')
+    ap.add_argument('--repeat', type=int, default=None,
+                    help='timed repetitions of the vectorised run, best kept (default 3, quick 2)')
+    ap.add_argument('--seed', type=int, default=6)
+    args = ap.parse_args(argv)
+    n_eng = args.engines or 10_000
+    n_fl = args.flights or (150 if args.quick else 1500)
+    n_base = min(args.baseline_engines or (8 if args.quick else 100), n_eng)
+    repeat = args.repeat or (2 if args.quick else 3)
+
+    engine = default_engine()
+    chain = ChainModel(engine)
+    t0 = time.perf_counter()
+    doses, info = random_seasonal_doses(engine, n_eng, n_fl, args.seed)
+    print(f'inputs: {n_eng} engines x {n_fl} flights, airports {info["airports"]} '
+          f'({time.perf_counter() - t0:.1f} s to build)', file=sys.stderr)
+
+    # (b) vectorised core: whole fleet, eta/d_overall and milestones every flight.
+    best = math.inf
+    fleet = None
+    for _ in range(repeat):
+        fleet = Fleet(n_eng, chain=chain)
+        t = time.perf_counter()
+        fleet.run(doses.T)
+        best = min(best, time.perf_counter() - t)
+    assert fleet is not None
+    vector_rate = n_eng * n_fl / best
+    print(f'vectorised core: {best:.3f} s for {n_eng * n_fl:.3g} engine-flights '
+          f'-> {vector_rate:.3g} /s', file=sys.stderr)
+
+    # The public ChainModel.step + performance per flight, for reference (few flights).
+    n_ref = min(n_fl, 20)
+    s = np.zeros((n_eng, 4))
+    r = np.zeros((n_eng, 4))
+    t = time.perf_counter()
+    for n in range(n_ref):
+        st = chain.step(s, r, doses[n])
+        s, r = st.stator_kg, st.rotor_kg
+        chain.performance(s, r)
+    step_rate = n_eng * n_ref / (time.perf_counter() - t)
+
+    # (a) baseline on a subset of the same engines and flights.
+    sub = doses[:, :n_base].T
+    k = baseline_constants(engine)
+    sub_lists = sub.tolist()
+    t = time.perf_counter()
+    base = baseline_run(k, sub_lists)
+    t_base = time.perf_counter() - t
+    base_rate = n_base * n_fl / t_base
+    print(f'baseline: {t_base:.3f} s for {n_base} engines x {n_fl} flights '
+          f'-> {base_rate:.3g} /s', file=sys.stderr)
+
+    # Same numbers: flight by flight on the subset, and the timed run's final state.
+    check = Fleet(n_base, chain=chain, history=True)
+    check.run(np.ascontiguousarray(sub))
+    diffs = compare(base, check.history())
+    final_s = np.asarray([h[-1] for h in base['stator_kg']])
+    final_d = np.asarray([h[-1] for h in base['d_overall']])
+    diffs['max_rel_diff_final_stator_timed_run'] = float(
+        np.max(np.abs(fleet.stator_kg[:n_base] - final_s) / np.abs(final_s)))
+    diffs['max_abs_diff_final_d_overall_timed_run'] = float(
+        np.max(np.abs(fleet.d_overall[:n_base] - final_d)))
+    same = (diffs['max_rel_diff_stator_kg'] <= 1e-12 and diffs['max_rel_diff_rotor_kg'] <= 1e-12
+            and diffs['max_rel_diff_eta_hpc'] <= 1e-12
+            and diffs['max_abs_diff_d_overall'] <= 1e-11
+            and diffs['max_rel_diff_final_stator_timed_run'] <= 1e-12
+            and diffs['max_abs_diff_final_d_overall_timed_run'] <= 1e-11
+            and diffs['exact_zero_match_stator_kg'] and diffs['exact_zero_match_rotor_kg'])
+    ratio = vector_rate / base_rate
+    ms = fleet.milestones
+    reached = (ms > 0).mean(axis=0)
+    result = {
+        'baseline_eflights_per_s': base_rate,
+        'vector_eflights_per_s': vector_rate,
+        'ratio': ratio,
+        'chainmodel_step_eflights_per_s': step_rate,
+        'engines': n_eng, 'flights': n_fl, 'baseline_engines': n_base,
+        'vector_seconds': best, 'baseline_seconds': t_base,
+        'same_numbers': bool(same), **diffs,
+        'milestone_reached_fraction': dict(zip(('N25', 'N50', 'N75', 'N90'),
+                                               reached.tolist())),
+        'meets_targets': bool(ratio >= TARGET_RATIO and vector_rate >= TARGET_RATE),
+        'targets': {'ratio': TARGET_RATIO, 'vector_eflights_per_s': TARGET_RATE},
+        'cpu': cpu_model(), 'cpus': _cpu_count(), 'python': platform.python_version(),
+        'numpy': np.__version__, 'quick': bool(args.quick),
+    }
+    print(f'ratio {ratio:.0f}x, same numbers: {same}', file=sys.stderr)
+    print(json.dumps(result))
+    return 0 if same else 1
+
+
+def _cpu_count() -> int:
+    import os
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - non-Linux
+        return os.cpu_count() or 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,58 @@
+"""bench/bench_chain.py's pure-Python baseline is the same chain as the core (issue 6).
+
+The baseline is what the benchmark's speed-up is measured against, so it must
+compute the same numbers: per-flight masses, eta_HPC and d_overall of a few
+engines against :class:`Fleet` and :meth:`HpcFoulingModel.advance`. Tolerances as
+in test/core/test_fleet.py (d_overall absolute: a difference of efficiencies
+near 0.9 over delta_eta_inf = 0.00325).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from hpcfoul_ros.core import ChainModel, HpcFoulingModel, default_engine
+from hpcfoul_ros.core.fleet import Fleet
+
+BENCH = Path(__file__).resolve().parents[1] / 'bench' / 'bench_chain.py'
+
+
+@pytest.fixture(scope='module')
+def bench():
+    spec = importlib.util.spec_from_file_location('bench_chain', BENCH)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_baseline_loop_equals_core_on_a_few_engines(bench):
+    engine = default_engine()
+    doses, _ = bench.random_seasonal_doses(engine, 3, 400, seed=3)
+    doses = doses.T.copy()  # (E, N) [kg]
+    doses[0, 10] = 0.0
+    doses[1, 20] = 5.0  # 5 kg in one flight: far above saturation (Table depcap)
+    base = bench.baseline_run(bench.baseline_constants(engine), doses.tolist())
+    chain = ChainModel(engine)
+    fleet = Fleet(3, chain=chain, history=True)
+    fleet.run(doses)
+    hist = fleet.history()
+    for key in ('stator_kg', 'rotor_kg', 'eta_hpc'):
+        assert_allclose(hist[key], np.asarray(base[key]), rtol=1e-12, atol=0, err_msg=key)
+    assert_allclose(hist['d_overall'], np.asarray(base['d_overall']), rtol=0, atol=1e-12)
+    model = HpcFoulingModel(chain=chain)
+    for d in doses[2] / 1e-6:
+        res = model.advance(float(d))
+    assert_allclose(res.eta_hpc, base['eta_hpc'][2][-1], rtol=1e-12)
+
+
+def test_baseline_clean_and_saturated_efficiency(bench):
+    # Sec. 4.3 / DESIGN.md s.4: clean eta_HPC 0.901, asymptotic loss 0.00325 (+-0.00002).
+    k = bench.baseline_constants(default_engine())
+    clean = bench.baseline_eta(k, [0.0] * 4)
+    assert round(clean, 3) == 0.901
+    assert abs(bench.baseline_eta(k, [1.0] * 4) - clean + 0.00325) <= 2e-5
