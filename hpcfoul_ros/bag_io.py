@@ -44,6 +44,7 @@ __all__ = [
     'BagTopic',
     'FlightBagWriter',
     'OutputRecorder',
+    'ReplayCursor',
     'bag_identity',
     'bag_topics',
     'check_bag',
@@ -779,6 +780,77 @@ def bag_identity(path: str | os.PathLike[str]) -> dict[str, Any]:
     ident = {'files': files, 'metadata_sha256': meta_hash, 'message_count': count}
     digest = hashlib.sha256(repr(sorted(ident.items())).encode()).hexdigest()
     return {'path': str(bag.root.resolve()), **ident, 'digest': digest}
+
+
+class ReplayCursor:
+    """Replay position of one bag against a stored state: what to skip, what to record.
+
+    Resume rule (the node's ``bag:=`` replay and ``hpcfoul replay --state-file``):
+
+    * the state's ``replay`` record names this very bag (same :func:`bag_identity`
+      digest): the first ``consumed`` samples were applied already and are skipped
+      by count -- exact, even inside a group of samples with one time stamp (samples
+      older than the state's last sample, e.g. after live data, are skipped too);
+    * otherwise (another bag, a live state or no state): samples stamped at or before
+      the tracker's last sample time are skipped (that stretch of time was absorbed;
+      messages of the same instant were absorbed with it). A bag that overlaps what
+      the state saw, fully or in part, thus adds only what is new.
+
+    Skipped samples are not submitted, so they are neither integrated nor counted as
+    rejected.
+
+    Parameters
+    ----------
+    ident : dict
+        :func:`bag_identity` of the bag.
+    stored : dict or None
+        The ``replay`` record of the state being resumed.
+    last_stamp_ns : int or None
+        The resumed tracker's last accepted sample time [ns].
+    """
+
+    def __init__(self, ident: Mapping[str, Any], stored: Mapping[str, Any] | None,
+                 last_stamp_ns: int | None) -> None:
+        self.ident = dict(ident)
+        consumed = stored.get('consumed') if isinstance(stored, Mapping) else None
+        self.same_bag = (isinstance(stored, Mapping) and stored.get('digest') == ident['digest']
+                         and isinstance(consumed, int) and not isinstance(consumed, bool)
+                         and consumed >= 0)
+        self.skip_count = int(consumed) if self.same_bag else 0
+        self.skip_until_ns = None if self.same_bag else last_stamp_ns
+        # same bag: also skip anything older than the state (e.g. live data came after)
+        self.skip_before_ns = last_stamp_ns if self.same_bag else None
+        self.position = 0  # bag samples consumed (applied or skipped) so far
+        self.skipped = 0
+
+    def samples(self, samples: Iterable[tuple[str, int, object]],
+                ) -> Iterator[tuple[str, int, object]]:
+        """The samples still to apply; :attr:`position` counts every bag sample passed.
+
+        ``position`` is advanced before a sample is yielded, so once the caller has
+        applied it, :meth:`record` describes a position that includes it.
+        """
+        until = self.skip_until_ns
+        before = self.skip_before_ns
+        for item in samples:
+            stamp = item[1]
+            if (self.position < self.skip_count or (until is not None and stamp <= until)
+                    or (before is not None and stamp < before)):
+                self.position += 1
+                self.skipped += 1
+                continue
+            self.position += 1
+            yield item
+
+    def record(self, complete: bool, last_stamp_ns: int | None) -> dict[str, Any]:
+        """The state file's ``replay`` record at the current position.
+
+        ``last_stamp_ns`` is the tracker's last sample time [ns] (kept for reference).
+        """
+        return {'bag': self.ident['path'], 'digest': self.ident['digest'],
+                'message_count': self.ident.get('message_count'),
+                'consumed': self.position, 'last_stamp_ns': last_stamp_ns,
+                'complete': bool(complete)}
 
 
 # --------------------------------------------------------------------- writing

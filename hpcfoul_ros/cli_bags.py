@@ -148,31 +148,31 @@ def _topic_map(args: argparse.Namespace) -> dict[str, str]:
 
 
 def replay_bag(bag: str | Path, ctx: Any, config: Any, topic_map: dict[str, str] | None,
-               state: dict | None = None) -> Any:
+               state: dict | None = None, replay: dict | None = None,
+               checkpoint: Any = None) -> Any:
     """Feed a bag through a new :class:`EngineTracker`; return the tracker.
 
-    When resuming (``state`` given), samples older than the state's last sample are
-    skipped (they were consumed before: an interrupted replay continues where it
-    stopped); their number is left in ``tracker.skipped_samples``.
+    When resuming (``state`` given) the samples already applied are skipped by the
+    rule of :class:`hpcfoul_ros.bag_io.ReplayCursor` (the same bag as the state's
+    ``replay`` record: by count; otherwise: those stamped at or before the state's
+    last sample), so an interrupted replay continues where it stopped and an absorbed
+    bag adds nothing. Their number is left in ``tracker.skipped_samples`` and the
+    final ``replay`` record in ``tracker.replay_record``. ``checkpoint(tracker,
+    record)``, if given, is called after every touchdown (the node's rule).
     """
+    from .bag_io import ReplayCursor
     from .core.streaming import EngineTracker
 
     samples = iter_bag_samples(bag, topic_map)  # whole bag checked before the first sample
     tracker = EngineTracker(ctx.engine, ctx.environments, ctx.profile, ctx.flow, config,
                             state=state)
+    cursor = ReplayCursor(bag_identity(bag), replay, tracker.last_stamp_ns)
     submit = tracker.submit
-    skipped = 0
-    last = tracker.last_stamp_ns
-    if last is not None:
-        for topic, stamp, value in samples:
-            if stamp < last:
-                skipped += 1
-                continue
-            submit(topic, stamp, value)
-            break
-    for topic, stamp, value in samples:
-        submit(topic, stamp, value)
-    tracker.skipped_samples = skipped
+    for topic, stamp, value in cursor.samples(samples):
+        if submit(topic, stamp, value) is not None and checkpoint is not None:
+            checkpoint(tracker, cursor.record(False, tracker.last_stamp_ns))
+    tracker.skipped_samples = cursor.skipped
+    tracker.replay_record = cursor.record(True, tracker.last_stamp_ns)
     return tracker
 
 
@@ -221,15 +221,20 @@ def cmd_replay(args: argparse.Namespace) -> dict[str, Any]:
         stored = load_state(args.state_file, args.engine_id)
         if stored is not None:
             engine_id = stored.engine_id
+    save = None
+    if args.state_file:
+        def save(trk: Any, record: dict) -> None:
+            save_state(args.state_file, engine_id or 'engine_1', trk.to_dict(), record)
+
     tracker = replay_bag(args.bag, ctx, config, topic_map,
-                         stored.tracker if stored is not None else None)
+                         stored.tracker if stored is not None else None,
+                         stored.replay if stored is not None else None, checkpoint=save)
     out = tracker_summary(tracker)
     out['bag'] = {'path': ident['path'], 'digest': ident['digest'],
                   'message_count': ident['message_count']}
     if args.state_file:
-        replay_info = {'bag': ident['path'], 'digest': ident['digest'],
-                       'last_stamp_ns': tracker.last_stamp_ns, 'complete': True}
-        save_state(args.state_file, engine_id or 'engine_1', tracker.to_dict(), replay_info)
+        save_state(args.state_file, engine_id or 'engine_1', tracker.to_dict(),
+                   tracker.replay_record)
         out['state_file'] = str(args.state_file)
         out['resumed'] = stored is not None
     if not args.json:

@@ -227,15 +227,21 @@ class FoulingNode(Node):
                                    ParameterDescriptor(description=desc, read_only=ro))
         p = {name: self.get_parameter(name).value for name in PARAMETERS}
         self.engine_id: str = p['engine_id']
-        validate_node_settings(p)
-        self.thresholds = validate_thresholds(
-            HealthThresholds(**{k: p[k] for k in THRESHOLD_FIELDS}))
+        try:
+            validate_node_settings(p)
+            self.thresholds = validate_thresholds(
+                HealthThresholds(**{k: p[k] for k in THRESHOLD_FIELDS}))
+        except HpcFoulError as err:
+            raise ParameterError(str(err)) from err
         self.engine = load_engine(p['engine_config'] or None)
         self.environments = load_environments(p['environments_config'] or None)
         self.profile = load_flight_profile(p['flight_profile_config'] or None)
         self.flow = load_mass_flow(p['engine_deck'] or None, self.engine.mass_flow)
-        config = validate_tracker_config(TrackerConfig(**{k: p[k] for k in TRACKER_FIELDS}),
-                                         self.environments.codes())
+        try:
+            config = validate_tracker_config(
+                TrackerConfig(**{k: p[k] for k in TRACKER_FIELDS}), self.environments.codes())
+        except HpcFoulError as err:
+            raise ParameterError(str(err)) from err
         self.state_path = Path(p['state_file']) if p['state_file'] else default_state_file(
             self.engine_id)
         if p['reset_state']:
@@ -337,6 +343,10 @@ class FoulingNode(Node):
     # ------------------------------------------------------------- outputs
     def checkpoint(self, stamp_ns: int | None = None) -> bool:
         """Write the state file now; on failure keep running and report ERROR."""
+        # The attempt time paces the periodic checkpoints and, after a failure, the
+        # retries (one per checkpoint_period_s, so a failing disk cannot stall the inputs).
+        self._last_checkpoint_ns = stamp_ns if stamp_ns is not None else \
+            self.tracker.last_stamp_ns
         try:
             save_state(self.state_path, self.engine_id, self.tracker.to_dict(), self.replay_info)
         except HpcFoulError as err:
@@ -344,8 +354,6 @@ class FoulingNode(Node):
             self.get_logger().error(str(err), throttle_duration_sec=10.0)
             return False
         self._save_error = None
-        self._last_checkpoint_ns = stamp_ns if stamp_ns is not None else \
-            self.tracker.last_stamp_ns
         return True
 
     def assess(self) -> tuple[Any, Any]:
@@ -451,48 +459,61 @@ class FoulingNode(Node):
     def run_replay(self) -> None:
         """Replay ``bag`` through the tracker, publishing as it goes; final state saved.
 
-        The state file is written once, at the end (a replay interrupted before is simply
-        run again), so a bag found unreadable part-way leaves it untouched.
+        Crash-safe and idempotent (README "Reliability"): the state file is checkpointed
+        at every touchdown together with the replay position (bag identity digest and
+        samples consumed, :class:`hpcfoul_ros.bag_io.ReplayCursor`), in one atomic write.
+        A restart with the same state file and bag skips what was applied already, so a
+        replay killed at any point and run again ends in the state of one uninterrupted
+        replay, and replaying an absorbed bag (fully or in part) adds only what is new.
 
         Raises
         ------
         HpcFoulError
-            Unreadable bag (the state file is then left untouched).
+            Unreadable bag (checked in full before the first sample, so the state file
+            is then left untouched) or the final save failed.
         """
-        from hpcfoul_ros.bag_io import check_bag, iter_bag_samples
+        from hpcfoul_ros.bag_io import ReplayCursor, bag_identity, check_bag, iter_bag_samples
 
-        check_bag(self.bag, self.topic_map())  # whole bag first: no state change if corrupt
+        topics = self.topic_map()
+        check_bag(self.bag, topics)  # whole bag first: no state change if corrupt
+        cursor = ReplayCursor(bag_identity(self.bag), self.replay_info,
+                              self.tracker.last_stamp_ns)
         period_ns = int(self.diagnostics_period_s * 1e9)
         next_diag: int | None = None
         wall0 = bag0 = None
         last_ns = None
-        cycles0 = self.tracker.model.state.cycles
-        for logical, stamp_ns, value in iter_bag_samples(self.bag, self.topic_map()):
+        tracker = self.tracker
+        cycles0 = tracker.model.state.cycles
+        samples = iter_bag_samples(self.bag, topics, check=False)
+        for logical, stamp_ns, value in cursor.samples(samples):
             if self.replay_rate > 0.0:
                 if wall0 is None:
                     wall0, bag0 = time.monotonic(), stamp_ns
                 delay = wall0 + (stamp_ns - bag0) * 1e-9 / self.replay_rate - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
-            cycles = self.tracker.model.state.cycles
+            cycles = tracker.model.state.cycles
             self.on_sample(logical, stamp_ns, value)
             last_ns = stamp_ns
-            touched = self.tracker.model.state.cycles != cycles
+            touched = tracker.model.state.cycles != cycles
+            if touched:
+                # state + position in one atomic write; a failure is retried next touchdown
+                self.replay_info = cursor.record(False, tracker.last_stamp_ns)
+                self.checkpoint(stamp_ns)
             if next_diag is None:
                 next_diag = stamp_ns + period_ns
             elif stamp_ns >= next_diag and not touched:
                 self.publish_state(stamp_ns)
                 next_diag = stamp_ns + period_ns
-        self.replay_info = {'bag': str(Path(self.bag).resolve()), 'last_stamp_ns': last_ns,
-                            'complete': True}
-        if last_ns is not None:
-            self.publish_state(last_ns)
+        self.replay_info = cursor.record(True, tracker.last_stamp_ns)
+        self.publish_state(last_ns if last_ns is not None else tracker.last_stamp_ns)
         if not self.checkpoint(last_ns):
             raise HpcFoulError(f'state file {self.state_path}: final save failed: '
                                f'{self._save_error}')
         self.get_logger().info(
-            f'replayed {self.bag}: {self.tracker.model.state.cycles - cycles0} new cycles, '
-            f'{self.tracker.rejected_samples} rejected samples')
+            f'replayed {self.bag}: {tracker.model.state.cycles - cycles0} new cycles, '
+            f'{cursor.skipped} samples skipped as already applied, '
+            f'{tracker.rejected_samples} rejected samples')
 
     def close(self) -> None:
         if self._recorder is not None:
@@ -502,9 +523,30 @@ class FoulingNode(Node):
                 self._recorder = None
 
 
+class ParameterError(HpcFoulError):
+    """A node parameter out of its valid range (the message names it)."""
+
+
+def _params_files(args: list[str] | None) -> list[str]:
+    argv = sys.argv if args is None else list(args)
+    return [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == '--params-file']
+
+
+def _rcl_reason(err: Exception) -> str:
+    """First sentence of an rcl error without its C source locations."""
+    text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+    return text.split(', at /')[0].rstrip('.')
+
+
 def main(args: list[str] | None = None) -> int:
     """Console script ``fouling_node``; returns the process exit status."""
-    rclpy.init(args=args)
+    files = _params_files(args)
+    source = f' (parameters from {", ".join(files)})' if files else ''
+    try:
+        rclpy.init(args=args)
+    except Exception as err:  # noqa: BLE001 - rcl's RCLError: unparsable --ros-args/params
+        print(f'{NODE_NAME}: error: cannot start: {_rcl_reason(err)}', file=sys.stderr)
+        return 2
     node = None
     status = 0
     try:
@@ -519,7 +561,10 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         if node is not None and not node.bag:
             node.checkpoint()  # clean shutdown: keep the in-flight dose
-    except (HpcFoulError, ParameterException) as err:
+    except (ParameterError, ParameterException) as err:
+        print(f'{NODE_NAME}: error: {err}{source}', file=sys.stderr)
+        status = 2
+    except HpcFoulError as err:
         print(f'{NODE_NAME}: error: {err}', file=sys.stderr)
         status = 2
     finally:

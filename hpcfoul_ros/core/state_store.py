@@ -4,7 +4,11 @@ Layout (version 1)::
 
     {"format": "hpcfoul_ros.state", "version": 1, "engine_id": "...",
      "saved_unix_ns": 0, "tracker": {...EngineTracker.to_dict()...},
-     "replay": null | {...}}
+     "replay": null | {...}, "sha256": "<hex>"}
+
+``sha256`` is the SHA-256 of the document's canonical JSON (sorted keys, compact,
+without the ``sha256`` key itself), so damage that still parses as JSON (a flipped
+digit) is refused too. Files written without it (older writers) still load.
 
 Writes are atomic: the new content goes to a temporary file in the same
 directory, is fsync'ed and renamed over the old file, then the directory is
@@ -15,6 +19,7 @@ unreadable, corrupt or wrong-version file raises :class:`HpcFoulError`.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import time
@@ -29,6 +34,8 @@ __all__ = ['STATE_FORMAT', 'STATE_VERSION', 'StoredState', 'load_state', 'reset_
 
 STATE_FORMAT = 'hpcfoul_ros.state'
 STATE_VERSION = 1
+_KEYS = frozenset({'format', 'version', 'engine_id', 'saved_unix_ns', 'tracker', 'replay',
+                   'sha256'})
 
 
 @dataclass(frozen=True)
@@ -55,16 +62,32 @@ def _fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
+def _digest(doc: dict[str, Any]) -> str:
+    """SHA-256 of the canonical JSON of ``doc`` without its ``sha256`` key."""
+    body = {k: v for k, v in doc.items() if k != 'sha256'}
+    text = json.dumps(body, allow_nan=True, sort_keys=True, separators=(',', ':'))
+    return hashlib.sha256(text.encode('utf-8')).hexdigest()
+
+
 def _keep_backup(path: Path) -> None:
     """Keep the current ``path`` as ``<path>.bak`` (atomic replace of the old backup)."""
     bak = path.with_name(path.name + '.bak')
     tmp = path.with_name(f'.{path.name}.bak.{os.getpid()}.tmp')
     try:
-        tmp.unlink(missing_ok=True)
-        os.link(path, tmp)
+        if bak.exists() and os.path.samefile(path, bak):
+            return  # already the backup (a previous save failed after linking it)
+        try:
+            tmp.unlink(missing_ok=True)
+            os.link(path, tmp)
+        except OSError:
+            tmp.write_bytes(path.read_bytes())
+        os.replace(tmp, bak)
     except OSError:
-        tmp.write_bytes(path.read_bytes())
-    os.replace(tmp, bak)
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise
 
 
 def save_state(path: str | os.PathLike, engine_id: str, tracker: dict[str, Any],
@@ -80,6 +103,7 @@ def save_state(path: str | os.PathLike, engine_id: str, tracker: dict[str, Any],
     doc = {'format': STATE_FORMAT, 'version': STATE_VERSION, 'engine_id': str(engine_id),
            'saved_unix_ns': time.time_ns(), 'tracker': tracker, 'replay': replay}
     try:
+        doc['sha256'] = _digest(doc)
         text = json.dumps(doc, allow_nan=True, separators=(',', ':'))
     except (TypeError, ValueError) as err:
         raise HpcFoulError(f'state file {p}: state is not serialisable ({err})') from err
@@ -135,6 +159,14 @@ def load_state(path: str | os.PathLike, engine_id: str | None = None) -> StoredS
     if not isinstance(doc, dict) or doc.get('format') != STATE_FORMAT:
         raise HpcFoulError(f'state file {p}: not an hpcfoul_ros state file (expected '
                            f'"format": "{STATE_FORMAT}"){hint}')
+    unknown = sorted(set(doc) - _KEYS)
+    if unknown:
+        raise HpcFoulError(f'state file {p}: unknown field {unknown[0][:40]!r} (damaged or '
+                           f'written by another program){hint}')
+    stored_sum = doc.get('sha256')
+    if stored_sum is not None and stored_sum != _digest(doc):
+        raise HpcFoulError(f'state file {p}: checksum mismatch (the content was damaged '
+                           f'after it was written){hint}')
     version = doc.get('version')
     if version != STATE_VERSION:
         raise HpcFoulError(f'state file {p}: version {version!r} is not supported (expected '
