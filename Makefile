@@ -27,6 +27,7 @@ demo: setup
 	$(PY) -m hpcfoul_ros.demo
 
 test: setup
+	$(VENV)/bin/ruff check -q hpcfoul_ros test bench
 	$(PY) -m pytest -q
 
 lint: setup

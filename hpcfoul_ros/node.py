@@ -500,11 +500,16 @@ class FoulingNode(Node):
                 # state + position in one atomic write; a failure is retried next touchdown
                 self.replay_info = cursor.record(False, tracker.last_stamp_ns)
                 self.checkpoint(stamp_ns)
+            # Periodic diagnostics between touchdowns: every diagnostics_period_s of bag
+            # time when paced (replay_rate > 0); as fast as possible, every
+            # diagnostics_period_s of wall time (a per-bag-second publish would cost 90 %
+            # of the replay, bench/bench_replay.py).
+            clock = stamp_ns if self.replay_rate > 0.0 else time.monotonic_ns()
             if next_diag is None:
-                next_diag = stamp_ns + period_ns
-            elif stamp_ns >= next_diag and not touched:
+                next_diag = clock + period_ns
+            elif clock >= next_diag and not touched:
                 self.publish_state(stamp_ns)
-                next_diag = stamp_ns + period_ns
+                next_diag = clock + period_ns
         self.replay_info = cursor.record(True, tracker.last_stamp_ns)
         self.publish_state(last_ns if last_ns is not None else tracker.last_stamp_ns)
         if not self.checkpoint(last_ns):

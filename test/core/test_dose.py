@@ -8,8 +8,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from hpcfoul_ros.core import (HpcFoulError, default_engine, default_environments,
-                              default_flight_profile)
+from hpcfoul_ros.core import (
+    HpcFoulError,
+    default_engine,
+    default_environments,
+    default_flight_profile,
+)
 from hpcfoul_ros.core.atmosphere import isa_density, isa_pressure, isa_temperature
 from hpcfoul_ros.core.dose import dose_rate_kg_s, flight_dose
 from hpcfoul_ros.core.engine_flow import DeckMassFlow, SurrogateMassFlow
@@ -59,7 +63,7 @@ def test_deck_reproduces_surrogate_on_its_grid_and_rejects_bad_files(tmp_path):
 
 def test_season_from_utc_date():
     def ns(y, m, d):
-        return int(dt.datetime(y, m, d, tzinfo=dt.timezone.utc).timestamp() * 1e9)
+        return int(dt.datetime(y, m, d, tzinfo=dt.UTC).timestamp() * 1e9)
     assert season_from_stamp_ns(ns(2026, 2, 28)) == 'DJF'
     assert season_from_stamp_ns(ns(2026, 3, 1)) == 'MAM'
     assert season_from_stamp_ns(ns(2026, 7, 1)) == 'JJA'

@@ -63,7 +63,8 @@ def test_missing_field_is_named(tmp_path):
 
 
 @pytest.mark.parametrize('section,key,value,pattern', [
-    ('deposition', 'chord_coverage', 1.5, r'deposition\.chord_coverage: 1\.5 is outside .*\(0, 1\]'),
+    ('deposition', 'chord_coverage', 1.5,
+     r'deposition\.chord_coverage: 1\.5 is outside .*\(0, 1\]'),
     ('transmission', 'fan_transmission', -0.1, r'fan_transmission: -0\.1 is outside .*\[0, 1\]'),
     ('bridge', 'exponent', float('nan'), r'bridge\.exponent: nan is not finite'),
     ('deposition', 'stator_count', [42, 82, 84], r'stator_count: expected 4 entries'),

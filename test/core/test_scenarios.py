@@ -7,10 +7,22 @@ import math
 import numpy as np
 import pytest
 
-from hpcfoul_ros.core import (ChainModel, EngineState, HpcFoulError, HpcFoulingModel,
-                              default_engine, default_environments, default_flight_profile)
-from hpcfoul_ros.core.scenarios import (annualised, cycles_to_threshold, milestones,
-                                        season_doses_mg, season_window_doses)
+from hpcfoul_ros.core import (
+    ChainModel,
+    EngineState,
+    HpcFoulError,
+    HpcFoulingModel,
+    default_engine,
+    default_environments,
+    default_flight_profile,
+)
+from hpcfoul_ros.core.scenarios import (
+    annualised,
+    cycles_to_threshold,
+    milestones,
+    season_doses_mg,
+    season_window_doses,
+)
 from test import paper_tables as ref
 
 NAMES = ('N25', 'N50', 'N75', 'N90')

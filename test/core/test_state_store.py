@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import pytest
 
@@ -84,19 +85,31 @@ def test_failed_write_keeps_old_file(tmp_path):
     with pytest.raises(HpcFoulError, match='not serialisable'):
         save_state(p, 'e', {'x': object()})
     assert p.read_bytes() == good
-    ro = tmp_path / 'ro'
-    ro.mkdir()
-    save_state(ro / 's.json', 'e', TRACKER)
-    before = (ro / 's.json').read_bytes()
-    ro.chmod(0o500)
-    try:
-        if os.access(ro, os.W_OK):  # running as root: permissions are not enforced
-            pytest.skip('directory permissions not enforced for this user')
-        with pytest.raises(HpcFoulError, match='cannot write'):
-            save_state(ro / 's.json', 'e', {'other': 1})
-        assert (ro / 's.json').read_bytes() == before
-    finally:
-        ro.chmod(0o700)
+
+
+def test_unwritable_directory_keeps_old_file(tmp_path, monkeypatch):
+    """A directory refusing new files (EACCES on create, as a read-only directory gives a
+    non-root user; injected because root ignores directory permissions)."""
+    import builtins
+    p = tmp_path / 'ro' / 's.json'
+    p.parent.mkdir()
+    save_state(p, 'e', TRACKER)
+    before = p.read_bytes()
+    real_open = builtins.open
+
+    def refusing_open(file, mode='r', *args, **kwargs):
+        if Path(file).parent == p.parent and any(c in mode for c in 'wax'):
+            raise PermissionError(13, 'Permission denied', str(file))
+        return real_open(file, mode, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, 'open', refusing_open)
+    with pytest.raises(HpcFoulError, match='cannot write'):
+        save_state(p, 'e', {'other': 1})
+    monkeypatch.undo()
+    assert p.read_bytes() == before
+    # No temporary file is left behind; at most the backup of the same good state.
+    names = {x.name for x in p.parent.iterdir()}
+    assert 's.json' in names and names <= {'s.json', 's.json.bak'}
 
 
 def test_atomic_under_crash_between_write_and_rename(tmp_path, monkeypatch):
