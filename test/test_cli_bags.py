@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -14,6 +13,7 @@ import pytest
 from hpcfoul_ros.bag_io import bag_topics, iter_bag_samples
 from hpcfoul_ros.cli import main
 from hpcfoul_ros.cli_bags import SAMPLE_BAGS
+from test.bag_faults import DAMAGES, EXPECTED_MESSAGE, damaged_copy
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE_DIR = REPO / 'bags'
@@ -161,54 +161,18 @@ def test_replay_state_file_resume(capsys, tmp_path):
     assert doc['format'] == 'hpcfoul_ros.state' and doc['replay']['complete']
 
 
-@pytest.mark.parametrize('damage', ['truncate', 'corrupt', 'missing_topic', 'wrong_type',
-                                    'unknown_storage', 'missing'])
+@pytest.mark.parametrize('damage', DAMAGES)
 def test_unreadable_bag_exits_nonzero_state_untouched(tmp_path, rak_bag, damage):
     state = tmp_path / 'engine.state.json'
     assert hpcfoul('replay', str(rak_bag), '--state-file', str(state), '--json').returncode == 0
     before = state.read_bytes()
-    bad = tmp_path / 'bad'
-    shutil.copytree(rak_bag, bad)
-    mcap = next(bad.glob('*.mcap'))
-    data = bytearray(mcap.read_bytes())
-    if damage == 'truncate':
-        mcap.write_bytes(bytes(data[:len(data) // 2]))
-    elif damage == 'corrupt':
-        rng = np.random.default_rng(1)
-        at = len(data) // 3
-        data[at:at + 256] = rng.integers(0, 256, 256, dtype=np.uint8).tobytes()
-        mcap.write_bytes(bytes(data))
-    elif damage == 'missing_topic':
-        shutil.rmtree(bad)
-        from hpcfoul_ros.bag_io import FlightBagWriter
-        with FlightBagWriter(bad) as w:
-            w.write_samples(s for s in iter_bag_samples(rak_bag) if s[0] != 'n1')
-    elif damage == 'wrong_type':
-        shutil.rmtree(bad)
-        from hpcfoul_ros.bag_io import FlightBagWriter
-        with FlightBagWriter(bad) as w:
-            for topic, t, v in iter_bag_samples(rak_bag):
-                if topic == 'altitude':
-                    w.write_sample('altitude', t, str(v), 'std_msgs/msg/String')
-                else:
-                    w.write_sample(topic, t, v)
-    elif damage == 'unknown_storage':
-        meta = bad / 'metadata.yaml'
-        meta.write_text(meta.read_text().replace('storage_identifier: mcap',
-                                                 'storage_identifier: parquet'))
-    else:
-        shutil.rmtree(bad)
+    bad = damaged_copy(rak_bag, tmp_path / 'bad', damage)
     res = hpcfoul('replay', str(bad), '--state-file', str(state), '--json')
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('hpcfoul replay: error: ')
     assert str(bad) in lines[0]
-    expect = {'truncate': 'truncated MCAP', 'corrupt': 'corrupt',
-              'missing_topic': 'required topic(s) missing: n1',
-              'wrong_type': 'altitude has type std_msgs/msg/String',
-              'unknown_storage': "unknown storage_identifier 'parquet'",
-              'missing': 'no such file or directory'}[damage]
-    assert expect in lines[0]
+    assert EXPECTED_MESSAGE[damage] in lines[0]
     assert res.stdout == ''
     assert state.read_bytes() == before
 

@@ -7,8 +7,6 @@ with its own ROS_DOMAIN_ID from this file's range 21-29.
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import subprocess
 import sys
 import time
@@ -24,20 +22,14 @@ from hpcfoul_ros.cli_bags import write_flight_bag
 from hpcfoul_ros.core.environment import default_environments
 from hpcfoul_ros.core.flight_profile import default_flight_profile
 from hpcfoul_ros.core.flight_synthesis import parse_start, synthesize_flights
+from test.bag_faults import DAMAGES, EXPECTED_MESSAGE, damaged_copy
+from test.node_harness import ros_env
 
 BIN = Path(sys.executable).parent
 TS = get_typestore(Stores.ROS2_JAZZY)
 STD_TYPES = {'flight_phase': 'std_msgs/msg/String', 'altitude': 'std_msgs/msg/Float64',
              'n1': 'std_msgs/msg/Float32', 'mach': 'std_msgs/msg/Float32',
              'airport': 'std_msgs/msg/String'}
-
-
-def ros_env(domain_id: int) -> dict[str, str]:
-    env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_DOMAIN_ID'] = str(domain_id)
-    env.pop('ROS_STATIC_PEERS', None)
-    return env
 
 
 def node_cmd(**params) -> list[str]:
@@ -138,48 +130,15 @@ def test_rosbags_writer_bag_replays_same(tmp_path, rak_bag):
     assert node['engine_state']['cycles'] == 3
 
 
-@pytest.mark.parametrize('damage, message', [
-    ('truncate', 'truncated MCAP'), ('corrupt', 'corrupt'),
-    ('missing_topic', 'required topic(s) missing: n1'),
-    ('wrong_type', 'altitude has type std_msgs/msg/String'),
-    ('unknown_storage', "unknown storage_identifier 'parquet'")])
-def test_node_replay_unreadable_bag_state_untouched(tmp_path, rak_bag, damage, message):
-    from hpcfoul_ros.bag_io import FlightBagWriter, iter_bag_samples
-
+@pytest.mark.parametrize('damage', [d for d in DAMAGES if d != 'missing'])
+def test_node_replay_unreadable_bag_state_untouched(tmp_path, rak_bag, damage):
     state = tmp_path / 'engine.json'
     assert node_replay(rak_bag, state, 28).returncode == 0
     before = state.read_bytes()
-    bad = tmp_path / 'bad'
-    if damage in ('missing_topic', 'wrong_type'):
-        with FlightBagWriter(bad) as w:
-            for topic, t, v in iter_bag_samples(rak_bag):
-                if damage == 'missing_topic' and topic == 'n1':
-                    continue
-                if damage == 'wrong_type' and topic == 'altitude':
-                    w.write_sample(topic, t, str(v), 'std_msgs/msg/String')
-                else:
-                    w.write_sample(topic, t, v)
-    else:
-        shutil.copytree(rak_bag, bad)
-        mcap = next(bad.glob('*.mcap'))
-        data = bytearray(mcap.read_bytes())
-        if damage == 'truncate':
-            mcap.write_bytes(bytes(data[:len(data) // 2]))
-        elif damage == 'corrupt':
-            # In the last chunk: after touchdowns the node would have checkpointed.
-            from hpcfoul_ros.bag_io import _McapFile
-            segments = _McapFile(mcap).segments
-            assert len(segments) >= 2
-            at = segments[-1].offset + segments[-1].length // 2
-            data[at:at + 256] = bytes((i * 97 + 13) % 256 for i in range(256))
-            mcap.write_bytes(bytes(data))
-        else:
-            meta = bad / 'metadata.yaml'
-            meta.write_text(meta.read_text().replace('storage_identifier: mcap',
-                                                     'storage_identifier: parquet'))
+    bad = damaged_copy(rak_bag, tmp_path / 'bad', damage)
     res = node_replay(bad, state, 28)
     assert res.returncode != 0
-    assert message in res.stderr + res.stdout
+    assert EXPECTED_MESSAGE[damage] in res.stderr + res.stdout
     assert state.read_bytes() == before
 
 
