@@ -22,11 +22,11 @@ import numpy as np
 from .errors import HpcFoulError, check_finite_array, check_range
 from .model import N_STAGES, ChainModel, EngineState, Performance
 from .parameters import EngineParameters
+from .scenarios import MILESTONE_LEVELS
 
 __all__ = ['DEFAULT_BLOCK', 'MILESTONE_LEVELS', 'Fleet', 'FleetKernel', 'FleetSummary',
            'SeasonWindowDoses']
 
-MILESTONE_LEVELS: tuple[int, ...] = (25, 50, 75, 90)  # DESIGN.md s.3, as in scenarios
 DEFAULT_BLOCK = 16384  # engines per pass; ~30 work vectors of <= 128 KiB each
 
 
