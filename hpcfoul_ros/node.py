@@ -32,6 +32,7 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float32, Float64, Float64MultiArray, MultiArrayDimension, String
@@ -374,7 +375,20 @@ class FoulingNode(Node):
         return eff, inp
 
     def publish_state(self, stamp_ns: int | None = None) -> None:
-        """Publish /diagnostics and the latched numeric topics."""
+        """Publish /diagnostics and the latched numeric topics.
+
+        A timer that fires while SIGINT is shutting the context down must not turn a
+        clean stop into a traceback: publishing is skipped once the context is invalid.
+        """
+        if not self.context.ok():
+            return
+        try:
+            self._publish_state(stamp_ns)
+        except _rclpy.RCLError:
+            if self.context.ok():
+                raise
+
+    def _publish_state(self, stamp_ns: int | None) -> None:
         if stamp_ns is None:
             stamp_ns = self.get_clock().now().nanoseconds
         eff, inp = self.assess()

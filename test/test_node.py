@@ -498,3 +498,26 @@ def test_adapters_work_on_plain_objects():
     assert number_of(SimpleNamespace(data=3)) == 3.0
     assert number_of(SimpleNamespace(data='x')) == 'x'  # left to core to reject
     assert json.dumps(number_of(SimpleNamespace(data=1.25))) == '1.25'
+
+
+def test_publish_during_shutdown_is_not_an_error(tmp_path, monkeypatch):
+    """A timer firing while SIGINT shuts the context down (seen in CI as a traceback and
+    exit 1 on a clean stop) must be a no-op, not an RCLError."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from hpcfoul_ros.node import FoulingNode
+
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.setenv('ROS_DOMAIN_ID', '19')
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = FoulingNode(context=context, parameter_overrides=[
+        Parameter('state_file', value=str(tmp_path / 's.json'))])
+    try:
+        node.publish_state()  # a live context publishes normally
+        context.shutdown()
+        node.publish_state()  # shut down: skipped, no exception
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
