@@ -172,6 +172,7 @@ class HpcFoulingModel:
                  state: EngineState | None = None, chain: ChainModel | None = None) -> None:
         self.chain = chain or ChainModel(engine)
         self.state = state or EngineState()
+        self._perf_cache: tuple[Any, ...] | None = None  # (chain, state key, Performance)
 
     @property
     def engine(self) -> EngineParameters:
@@ -189,7 +190,7 @@ class HpcFoulingModel:
         tuple comparison instead of a full stack; the arrays returned are copies.
         """
         key = (tuple(self.state.stator_kg), tuple(self.state.rotor_kg))
-        cached = getattr(self, '_perf_cache', None)
+        cached = self._perf_cache
         if cached is None or cached[0] is not self.chain or cached[1] != key:
             s, r = self._arrays()
             p = self.chain.performance(s, r)
