@@ -16,7 +16,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -79,6 +78,7 @@ def run_node_demo(speedup: float = SPEEDUP) -> int:
 
     from .flight_publisher import (
         DEFAULT_START_NS,
+        BackgroundSpin,
         DiagnosticsLockstep,
         flight_samples,
         publish_samples,
@@ -99,14 +99,7 @@ def run_node_demo(speedup: float = SPEEDUP) -> int:
     lockstep = DiagnosticsLockstep(probe, 'demo_engine')
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(probe)
-    stop = threading.Event()
-
-    def spin() -> None:
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.05)
-
-    thread = threading.Thread(target=spin, daemon=True)
-    thread.start()
+    spinner = BackgroundSpin(executor)
     rc = 0
     try:
         samples = flight_samples('RAK', DEFAULT_START_NS)
@@ -127,8 +120,7 @@ def run_node_demo(speedup: float = SPEEDUP) -> int:
         _print_diagnostics(latest['msg'])
         print(f'  state file: {tmp / "demo_engine.state.json"}')
     finally:
-        stop.set()
-        thread.join(2.0)
+        spinner.stop()
         executor.shutdown(timeout_sec=1.0)
         probe.destroy_node()
         rclpy.try_shutdown(context=context)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -25,8 +26,8 @@ from .core.environment import EnvironmentSet, load_environments
 from .core.errors import HpcFoulError
 from .core.flight_profile import FlightProfile, load_flight_profile
 
-__all__ = ['DiagnosticsLockstep', 'FlightSample', 'flight_samples', 'main', 'publish_samples',
-           'stamp_of_date']
+__all__ = ['BackgroundSpin', 'DiagnosticsLockstep', 'FlightSample', 'flight_samples', 'main',
+           'publish_samples', 'stamp_of_date']
 
 #: 2026-07-15T06:00:00Z, a JJA (meteorological summer) morning.
 DEFAULT_START_NS = int(_dt.datetime(2026, 7, 15, 6, 0, tzinfo=_dt.UTC).timestamp()) * 10**9
@@ -149,8 +150,6 @@ class DiagnosticsLockstep:
 
     def __init__(self, node, hardware_id: str, per_step: int = 4, timeout_s: float = 20.0,
                  retry_s: float = 0.25) -> None:
-        import threading
-
         from diagnostic_msgs.msg import DiagnosticArray
 
         self.hardware_id = hardware_id
@@ -199,6 +198,24 @@ class DiagnosticsLockstep:
             return True
 
 
+class BackgroundSpin:
+    """Spin an executor in a daemon thread until :meth:`stop` (publishers keep the caller)."""
+
+    def __init__(self, executor) -> None:
+        self._stop = threading.Event()
+        self._executor = executor
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def stop(self, timeout_s: float = 2.0) -> None:
+        self._stop.set()
+        self._thread.join(timeout_s)
+
+
 def _sleep_until(when: float) -> None:
     delay = when - time.perf_counter()
     if delay > 0:
@@ -225,7 +242,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except HpcFoulError as err:
         print(f'flight_publisher: error: {err}', file=sys.stderr)
         return 2
-    import threading
 
     from rclpy.executors import SingleThreadedExecutor
 
@@ -234,14 +250,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sync = DiagnosticsLockstep(node, args.paced_by) if args.paced_by else None
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    stop = threading.Event()
-
-    def spin() -> None:
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.05)
-
-    spinner = threading.Thread(target=spin, daemon=True)
-    spinner.start()
+    spinner = BackgroundSpin(executor)
     try:
         pubs = publish_samples(node, [], args.rate)
         end = time.monotonic() + args.wait_s
@@ -261,8 +270,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 130
     finally:
-        stop.set()
-        spinner.join(2.0)
+        spinner.stop()
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()

@@ -45,19 +45,23 @@ def ros_value(v: Any) -> str:
 
 
 class NodeProcess:
-    """``python -m hpcfoul_ros.node`` as a subprocess with parameters and a namespace."""
+    """``python -m hpcfoul_ros.node`` (or ``module``) as a subprocess with parameters,
+    a namespace and optional extra environment variables."""
 
     def __init__(self, tmp_path: Path, domain_id: int, params: dict[str, Any],
-                 namespace: str = '', tag: str = 'node') -> None:
+                 namespace: str = '', tag: str = 'node', module: str = 'hpcfoul_ros.node',
+                 extra_env: dict[str, str] | None = None, cwd: Path | None = None) -> None:
         self.log_path = tmp_path / f'{tag}.{time.monotonic_ns()}.log'
-        cmd = [sys.executable, '-m', 'hpcfoul_ros.node', '--ros-args']
+        cmd = [sys.executable, '-m', module, '--ros-args']
         if namespace:
             cmd += ['-r', f'__ns:={namespace}']
         for k, v in params.items():
             cmd += ['-p', f'{k}:={ros_value(v)}']
         self._log = open(self.log_path, 'w')
-        self.proc = subprocess.Popen(cmd, env=ros_env(domain_id), stdout=self._log,
-                                     stderr=subprocess.STDOUT)
+        env = ros_env(domain_id)
+        env.update(extra_env or {})
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
+                                     cwd=cwd)
 
     def alive(self) -> bool:
         return self.proc.poll() is None

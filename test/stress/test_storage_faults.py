@@ -15,7 +15,6 @@ import errno
 import json
 import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -25,7 +24,7 @@ from hpcfoul_ros.core import state_store
 from hpcfoul_ros.core.errors import HpcFoulError
 from hpcfoul_ros.core.state_store import load_state, save_state
 
-from ._util import REPO, Probe, ros_env
+from ._util import REPO, NodeProcess, Probe
 
 DOMAIN = 53  # issue 7 range 51-59
 EFF = 'fouling_node: HPC efficiency'
@@ -136,37 +135,22 @@ def test_core_real_full_tmpfs(full_tmpfs):
 
 
 # ------------------------------------------------------------------- node
-class FaultyNode:
+class FaultyNode(NodeProcess):
+    """The node with storage faults injected (``_fault_node``), controlled by a flag file."""
+
     def __init__(self, tmp_path: Path, state: Path, kind: str) -> None:
         self.flag = tmp_path / 'fault.flag'
-        env = ros_env(DOMAIN)
-        env['HPCFOUL_FAULT_FLAG'] = str(self.flag)
-        env['HPCFOUL_FAULT_KIND'] = kind
-        env['PYTHONPATH'] = str(REPO) + os.pathsep + env.get('PYTHONPATH', '')
+        env = {'HPCFOUL_FAULT_FLAG': str(self.flag), 'HPCFOUL_FAULT_KIND': kind,
+               'PYTHONPATH': str(REPO) + os.pathsep + os.environ.get('PYTHONPATH', '')}
         params = {'engine_id': 'eng', 'state_file': str(state), 'checkpoint_period_s': 0.2,
                   'diagnostics_period_s': 0.1, 'stale_warn_s': 0.0, 'season': 'JJA'}
-        cmd = [sys.executable, '-m', 'test.stress._fault_node', '--ros-args']
-        for k, v in params.items():
-            cmd += ['-p', f'{k}:={v}']
-        self.log = tmp_path / 'node.log'
-        self._fh = open(self.log, 'w')
-        self.proc = subprocess.Popen(cmd, env=env, stdout=self._fh, stderr=subprocess.STDOUT,
-                                     cwd=REPO)
+        super().__init__(tmp_path, DOMAIN, params, module='test.stress._fault_node',
+                         extra_env=env, cwd=REPO)
+        self.log = self.log_path
 
     def attempts(self) -> int:
         p = Path(str(self.flag) + '.attempts')
         return len(p.read_text().splitlines()) if p.exists() else 0
-
-    def stop(self) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(2)
-            try:
-                self.proc.wait(10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(5)
-        self._fh.close()
-        return self.proc.returncode
 
 
 def _cases():
