@@ -5,7 +5,7 @@ Issue 6, item 3. The baseline is a straightforward per-engine, per-flight Python
 loop over the paper's equations (stator, clip, rotor, throughdose, fprogress,
 bridge, chi_eta, chi_zeta, fouled_*, Tout, etaHPC), written here from the
 parameter values, not from the core's functions. The vectorised core is
-:class:`hpcfoul_ros.core.fleet.Fleet` (E engines per numpy pass, eta_HPC and
+:class:`hpcfoul_ros.core.drivers.fleet.Fleet` (E engines per numpy pass, eta_HPC and
 d_overall every flight, streaming milestones). Both run on the same inputs:
 E = 10,000 engines, N = 1,500 flights of random seasonal doses (each engine an
 airport of the shipped environments, a random start season, 360 flights per
@@ -29,13 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from hpcfoul_ros.core.engine_flow import load_mass_flow
-from hpcfoul_ros.core.environment import SEASONS, load_environments
-from hpcfoul_ros.core.fleet import Fleet
-from hpcfoul_ros.core.flight_profile import load_flight_profile
-from hpcfoul_ros.core.model import MG, ChainModel
-from hpcfoul_ros.core.parameters import EngineParameters, default_engine
-from hpcfoul_ros.core.scenarios import season_doses_mg
+from hpcfoul_ros.core.chain.engine_flow import load_mass_flow
+from hpcfoul_ros.core.chain.environment import SEASONS, load_environments
+from hpcfoul_ros.core.chain.flight_profile import load_flight_profile
+from hpcfoul_ros.core.chain.parameters import EngineParameters, default_engine
+from hpcfoul_ros.core.drivers.fleet import Fleet
+from hpcfoul_ros.core.drivers.model import MG, ChainModel
+from hpcfoul_ros.core.drivers.scenarios import season_doses_mg
 
 TARGET_RATIO = 100.0  # issue 6
 TARGET_RATE = 5e6  # engine-flights per second, issue 6

@@ -17,21 +17,21 @@ from typing import Any
 
 import numpy as np
 
+from .core.chain.dose import flight_dose
+from .core.chain.engine_flow import load_mass_flow
+from .core.chain.environment import SEASONS, load_environments
+from .core.chain.flight_profile import load_flight_profile
+from .core.chain.parameters import load_engine
 from .core.configio import csv_number, read_csv
-from .core.dose import flight_dose
-from .core.engine_flow import load_mass_flow
-from .core.environment import SEASONS, load_environments
-from .core.errors import HpcFoulError
-from .core.flight_profile import load_flight_profile
-from .core.model import MG, ChainModel
-from .core.parameters import load_engine
-from .core.scenarios import (
+from .core.drivers.model import MG, ChainModel
+from .core.drivers.scenarios import (
     REFERENCE_MILESTONES,
     annualised,
     milestones,
     season_doses_mg,
     validate_dose_sequence,
 )
+from .core.errors import HpcFoulError
 from .jsonable import jsonable
 
 __all__ = ['main']
@@ -48,7 +48,7 @@ class Context:
         self.engine = load_engine(args.engine)
         self.environments = load_environments(args.environments)
         if getattr(args, 'profile', None):  # a user's CSV / CAMS-style NetCDF profile
-            from .core.profile_io import environments_with_profile
+            from .core.data.profile_io import environments_with_profile
             if not args.profile_airport:
                 raise HpcFoulError('--profile: also give --profile-airport CODE (the airport '
                                    'whose profile it replaces or adds)')

@@ -1,9 +1,9 @@
 """``hpcfoul`` plugin: flight bags -- ``make-bag``, ``replay``, ``regen-sample-bags``.
 
-``make-bag`` writes synthetic flights (:mod:`hpcfoul_ros.core.flight_synthesis`) to a
+``make-bag`` writes synthetic flights (:mod:`hpcfoul_ros.core.data.flight_synthesis`) to a
 rosbag2 bag; ``replay`` is the offline twin of the node's bag replay: the bag's
 samples (:func:`hpcfoul_ros.bag_io.iter_bag_samples`) go through the same
-:class:`~hpcfoul_ros.core.streaming.EngineTracker` as the live node, without a ROS
+:class:`~hpcfoul_ros.core.streaming.tracker.EngineTracker` as the live node, without a ROS
 graph, and the final state is printed with the keys of DESIGN.md s.5.
 """
 
@@ -22,9 +22,9 @@ from .bag_io import (
     iter_bag_samples,
     single_mcap,
 )
-from .core.environment import SEASONS, season_from_stamp_ns
+from .core.chain.environment import SEASONS, season_from_stamp_ns
+from .core.data.flight_synthesis import FlightStreams, parse_start, synthesize_flights
 from .core.errors import HpcFoulError
-from .core.flight_synthesis import FlightStreams, parse_start, synthesize_flights
 
 __all__ = ['SAMPLE_BAGS', 'register', 'replay_bag', 'write_flight_bag']
 
@@ -161,7 +161,7 @@ def replay_bag(bag: str | Path, ctx: Any, config: Any, topic_map: dict[str, str]
     record)``, if given, is called after every touchdown (the node's rule).
     """
     from .bag_io import ReplayCursor
-    from .core.streaming import EngineTracker
+    from .core.streaming.tracker import EngineTracker
 
     samples = iter_bag_samples(bag, topic_map)  # whole bag checked before the first sample
     tracker = EngineTracker(ctx.engine, ctx.environments, ctx.profile, ctx.flow, config,
@@ -197,8 +197,8 @@ def tracker_summary(tracker: Any) -> dict[str, Any]:
 
 def cmd_replay(args: argparse.Namespace) -> dict[str, Any]:
     from .cli import Context
-    from .core.state_store import load_state, save_state
-    from .core.streaming import TrackerConfig
+    from .core.streaming.state_store import load_state, save_state
+    from .core.streaming.tracker import TrackerConfig
 
     if args.season not in ('auto', *SEASONS):
         raise HpcFoulError(f'--season: {args.season!r} is not auto or one of '

@@ -5,7 +5,7 @@ Engines are assigned to the given airports in turn (engine e flies from
 season (``--seed``) and flies that airport's return-flight dose of the current
 season (``core.scenarios.season_doses_mg``), ``--flights-per-season`` flights per
 season (DESIGN.md s.3). All engines advance together, one numpy pass per
-flight (:class:`hpcfoul_ros.core.fleet.Fleet`); the milestones N25..N90 are
+flight (:class:`hpcfoul_ros.core.drivers.fleet.Fleet`); the milestones N25..N90 are
 found while stepping, so without ``--history`` memory does not grow with the
 number of flights.
 """
@@ -22,11 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from .core.environment import SEASONS
+from .core.chain.environment import SEASONS
+from .core.drivers.fleet import MILESTONE_LEVELS, Fleet, FleetSummary, SeasonWindowDoses
+from .core.drivers.model import MG
+from .core.drivers.scenarios import season_doses_mg
 from .core.errors import HpcFoulError
-from .core.fleet import MILESTONE_LEVELS, Fleet, FleetSummary, SeasonWindowDoses
-from .core.model import MG
-from .core.scenarios import season_doses_mg
 
 __all__ = ['ENGINE_COLUMNS', 'HISTORY_COLUMNS', 'cmd_fleet', 'register']
 

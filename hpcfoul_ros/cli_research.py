@@ -13,7 +13,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .core.calibration import (
+from .core.chain.environment import SEASONS
+from .core.drivers.calibration import (
     PARAMETERS,
     STAGES,
     CalibrationResult,
@@ -21,7 +22,6 @@ from .core.calibration import (
     calibrate,
     load_calibration_config,
 )
-from .core.environment import SEASONS
 from .core.errors import HpcFoulError
 from .jsonable import jsonable
 from .report import REFERENCE_MILESTONES, route_study, season_study, write_report

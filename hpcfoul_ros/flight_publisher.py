@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .core.environment import EnvironmentSet, load_environments
+from .core.chain.environment import EnvironmentSet, load_environments
+from .core.chain.flight_profile import FlightProfile, load_flight_profile
 from .core.errors import HpcFoulError
-from .core.flight_profile import FlightProfile, load_flight_profile
 
 __all__ = ['BackgroundSpin', 'DiagnosticsLockstep', 'FlightSample', 'flight_samples', 'main',
            'publish_samples', 'stamp_of_date']

@@ -1,6 +1,6 @@
 """``fouling_node``: live HPC fouling state of one engine (DESIGN.md s.5).
 
-A thin rclpy layer over :class:`hpcfoul_ros.core.streaming.EngineTracker`:
+A thin rclpy layer over :class:`hpcfoul_ros.core.streaming.tracker.EngineTracker`:
 each input callback adapts the message (free functions below, so bag-decoded
 messages work the same), stamps it with the node clock (``use_sim_time``
 honoured) and submits it; touchdowns, washes and periodic checkpoints are
@@ -38,20 +38,20 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float32, Float64, Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
-from .core.engine_flow import load_mass_flow
-from .core.environment import load_environments
+from .core.chain.engine_flow import load_mass_flow
+from .core.chain.environment import load_environments
+from .core.chain.flight_profile import PHASES, load_flight_profile
+from .core.chain.parameters import load_engine
 from .core.errors import HpcFoulError
-from .core.flight_profile import PHASES, load_flight_profile
-from .core.health import (
+from .core.streaming.health import (
     HealthThresholds,
     efficiency_health,
     format_value,
     input_health,
     validate_thresholds,
 )
-from .core.parameters import load_engine
-from .core.state_store import load_state, reset_state, save_state
-from .core.streaming import (
+from .core.streaming.state_store import load_state, reset_state, save_state
+from .core.streaming.tracker import (
     TRACKER_FIELDS,
     EngineTracker,
     TrackerConfig,
@@ -166,7 +166,7 @@ def build_diagnostics(node_name: str, engine_id: str, tracker: EngineTracker, st
                       efficiency: Any, inputs: Any) -> DiagnosticArray:
     """The node's DiagnosticArray (status names and keys of DESIGN.md s.5).
 
-    ``efficiency`` and ``inputs`` are :class:`hpcfoul_ros.core.health.Assessment`.
+    ``efficiency`` and ``inputs`` are :class:`hpcfoul_ros.core.streaming.health.Assessment`.
     """
     res = tracker.result()
     st = tracker.model.state

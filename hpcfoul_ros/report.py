@@ -23,14 +23,19 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .core.dose import flight_dose
-from .core.engine_flow import MassFlowModel
-from .core.environment import SEASONS, UG_M3, EnvironmentSet
+from .core.chain.dose import flight_dose
+from .core.chain.engine_flow import MassFlowModel
+from .core.chain.environment import SEASONS, UG_M3, EnvironmentSet
+from .core.chain.flight_profile import FlightProfile
+from .core.chain.parameters import EngineParameters
+from .core.drivers.model import ChainModel
+from .core.drivers.scenarios import (
+    MILESTONE_LEVELS,
+    REFERENCE_MILESTONES,
+    annualised,
+    season_doses_mg,
+)
 from .core.errors import HpcFoulError
-from .core.flight_profile import FlightProfile
-from .core.model import ChainModel
-from .core.parameters import EngineParameters
-from .core.scenarios import MILESTONE_LEVELS, REFERENCE_MILESTONES, annualised, season_doses_mg
 from .jsonable import jsonable
 
 __all__ = [

@@ -25,10 +25,10 @@ from hpcfoul_ros.bag_io import (
     iter_bag_samples,
 )
 from hpcfoul_ros.cli_bags import write_flight_bag
-from hpcfoul_ros.core.environment import default_environments
+from hpcfoul_ros.core.chain.environment import default_environments
+from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
+from hpcfoul_ros.core.data.flight_synthesis import parse_start, synthesize_flights
 from hpcfoul_ros.core.errors import HpcFoulError
-from hpcfoul_ros.core.flight_profile import default_flight_profile
-from hpcfoul_ros.core.flight_synthesis import parse_start, synthesize_flights
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 # DESIGN.md s.5: the node's input types.

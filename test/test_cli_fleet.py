@@ -18,7 +18,7 @@ from hpcfoul_ros.core import (
     default_environments,
     default_flight_profile,
 )
-from hpcfoul_ros.core.scenarios import annualised, season_doses_mg
+from hpcfoul_ros.core.drivers.scenarios import annualised, season_doses_mg
 
 
 def run_json(capsys, *argv):

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from hpcfoul_ros.cli import main
-from hpcfoul_ros.core.engine_flow import SurrogateMassFlow
-from hpcfoul_ros.core.environment import SEASONS, UG_M3, default_environments
-from hpcfoul_ros.core.flight_profile import default_flight_profile
-from hpcfoul_ros.core.parameters import default_engine
+from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
+from hpcfoul_ros.core.chain.environment import SEASONS, UG_M3, default_environments
+from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
+from hpcfoul_ros.core.chain.parameters import default_engine
 from test import paper_tables as ref
 from test.core.test_calibration import TABLE_PARAMS
 from test.core.test_profile_io import write_cams, write_csv

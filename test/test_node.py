@@ -21,14 +21,14 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from hpcfoul_ros.core.dose import KG_TO_MG, dose_rate_kg_s, integrate_held
-from hpcfoul_ros.core.engine_flow import SurrogateMassFlow
-from hpcfoul_ros.core.environment import default_environments
-from hpcfoul_ros.core.flight_profile import default_flight_profile
-from hpcfoul_ros.core.model import HpcFoulingModel
-from hpcfoul_ros.core.parameters import default_engine
-from hpcfoul_ros.core.scenarios import cycles_to_threshold
-from hpcfoul_ros.core.streaming import EngineTracker, TrackerConfig
+from hpcfoul_ros.core.chain.dose import KG_TO_MG, dose_rate_kg_s, integrate_held
+from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
+from hpcfoul_ros.core.chain.environment import default_environments
+from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
+from hpcfoul_ros.core.chain.parameters import default_engine
+from hpcfoul_ros.core.drivers.model import HpcFoulingModel
+from hpcfoul_ros.core.drivers.scenarios import cycles_to_threshold
+from hpcfoul_ros.core.streaming.tracker import EngineTracker, TrackerConfig
 from hpcfoul_ros.flight_publisher import (
     DEFAULT_START_NS,
     FlightSample,

@@ -19,9 +19,9 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from hpcfoul_ros.cli_bags import write_flight_bag
-from hpcfoul_ros.core.environment import default_environments
-from hpcfoul_ros.core.flight_profile import default_flight_profile
-from hpcfoul_ros.core.flight_synthesis import parse_start, synthesize_flights
+from hpcfoul_ros.core.chain.environment import default_environments
+from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
+from hpcfoul_ros.core.data.flight_synthesis import parse_start, synthesize_flights
 from test.bag_faults import DAMAGES, EXPECTED_MESSAGE, damaged_copy
 from test.node_harness import ros_env
 

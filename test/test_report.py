@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hpcfoul_ros.cli import main
-from hpcfoul_ros.core.environment import SEASONS
+from hpcfoul_ros.core.chain.environment import SEASONS
 from test import paper_tables as ref
 
 FIGURES = {'fig6': 'fig6_annualised_deterioration', 'fig7': 'fig7_per_flight_dose',

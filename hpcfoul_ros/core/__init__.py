@@ -1,14 +1,18 @@
 """hpcfoul model core: the paper's four-layer chain in numpy/scipy (no ROS imports).
 
-Layers: :mod:`.dose` (1), :mod:`.deposition` (2), :mod:`.bridge` (3),
-:mod:`.stacking` (4); :mod:`.model` holds state; :mod:`.scenarios` orchestrates.
+Sub-packages, in dependency order: :mod:`.chain` (the physics: Layer 1 dose, Layer 2
+deposition, Layer 3 bridge, Layer 4 stacking), :mod:`.drivers` (one engine, a fleet,
+scenarios, calibration), :mod:`.streaming` (sample-by-sample tracker, state files, health
+levels) and :mod:`.data` (user data readers, flight synthesis). Foundations used by all:
+:mod:`.errors`, :mod:`.configio`. Anything in ``hpcfoul_ros`` may import core; core imports
+only numpy, scipy and PyYAML.
 """
 
-from .environment import SEASONS, default_environments, load_environments
+from .chain.environment import SEASONS, default_environments, load_environments
+from .chain.flight_profile import PHASES, default_flight_profile, load_flight_profile
+from .chain.parameters import EngineParameters, default_engine, load_engine
+from .drivers.model import ChainModel, EngineState, FlightResult, HpcFoulingModel
 from .errors import HpcFoulError
-from .flight_profile import PHASES, default_flight_profile, load_flight_profile
-from .model import ChainModel, EngineState, FlightResult, HpcFoulingModel
-from .parameters import EngineParameters, default_engine, load_engine
 
 __all__ = [
     'PHASES',

@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from hpcfoul_ros.core import calibration as cal
-from hpcfoul_ros.core.environment import default_environments
+from hpcfoul_ros.core.chain.environment import default_environments
+from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
+from hpcfoul_ros.core.chain.parameters import default_engine
+from hpcfoul_ros.core.drivers import calibration as cal
+from hpcfoul_ros.core.drivers.model import ChainModel
+from hpcfoul_ros.core.drivers.scenarios import annualised, season_doses_mg
 from hpcfoul_ros.core.errors import HpcFoulError
-from hpcfoul_ros.core.flight_profile import default_flight_profile
-from hpcfoul_ros.core.model import ChainModel
-from hpcfoul_ros.core.parameters import default_engine
-from hpcfoul_ros.core.scenarios import annualised, season_doses_mg
 
 # Table params (paper Sec. 4.1): optimal values.
 TABLE_PARAMS = {'chord_coverage': 0.12, 'span_coverage': 0.30, 'fan_transmission': 0.78,

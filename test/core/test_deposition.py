@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from hpcfoul_ros.core import ChainModel, HpcFoulError, HpcFoulingModel, default_engine
-from hpcfoul_ros.core.model import MG
+from hpcfoul_ros.core.drivers.model import MG
 
 # Dose sequences [mg per flight]: zero-dose flights, ordinary doses, and single flights far
 # above the stage-1 saturation mass (n M_inf ~ 8.5 g) to exercise the clips.

@@ -14,10 +14,10 @@ from hpcfoul_ros.core import (
     default_environments,
     default_flight_profile,
 )
-from hpcfoul_ros.core.atmosphere import isa_density, isa_pressure, isa_temperature
-from hpcfoul_ros.core.dose import dose_rate_kg_s, flight_dose
-from hpcfoul_ros.core.engine_flow import DeckMassFlow, SurrogateMassFlow
-from hpcfoul_ros.core.environment import SEASONS, season_from_stamp_ns
+from hpcfoul_ros.core.chain.atmosphere import isa_density, isa_pressure, isa_temperature
+from hpcfoul_ros.core.chain.dose import dose_rate_kg_s, flight_dose
+from hpcfoul_ros.core.chain.engine_flow import DeckMassFlow, SurrogateMassFlow
+from hpcfoul_ros.core.chain.environment import SEASONS, season_from_stamp_ns
 from test import paper_tables as ref
 
 

@@ -27,10 +27,10 @@ from hpcfoul_ros.core import (
     default_environments,
     default_flight_profile,
 )
-from hpcfoul_ros.core.environment import SEASONS
-from hpcfoul_ros.core.fleet import Fleet, SeasonWindowDoses
-from hpcfoul_ros.core.model import MG
-from hpcfoul_ros.core.scenarios import annualised, milestones, season_doses_mg
+from hpcfoul_ros.core.chain.environment import SEASONS
+from hpcfoul_ros.core.drivers.fleet import Fleet, SeasonWindowDoses
+from hpcfoul_ros.core.drivers.model import MG
+from hpcfoul_ros.core.drivers.scenarios import annualised, milestones, season_doses_mg
 
 RTOL = 1e-12
 D_ATOL = 1e-12

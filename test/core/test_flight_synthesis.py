@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hpcfoul_ros.core.dose import KG_TO_MG, dose_rate_kg_s, flight_dose, integrate_held
-from hpcfoul_ros.core.engine_flow import SurrogateMassFlow
-from hpcfoul_ros.core.environment import default_environments, season_from_stamp_ns
+from hpcfoul_ros.core.chain.dose import KG_TO_MG, dose_rate_kg_s, flight_dose, integrate_held
+from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
+from hpcfoul_ros.core.chain.environment import default_environments, season_from_stamp_ns
+from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
+from hpcfoul_ros.core.chain.parameters import default_engine
+from hpcfoul_ros.core.data.flight_synthesis import parse_start, synthesize_flights
 from hpcfoul_ros.core.errors import HpcFoulError
-from hpcfoul_ros.core.flight_profile import default_flight_profile
-from hpcfoul_ros.core.flight_synthesis import parse_start, synthesize_flights
-from hpcfoul_ros.core.parameters import default_engine
 
 PROFILE = default_flight_profile()
 ENVS = default_environments()

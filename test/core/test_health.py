@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hpcfoul_ros.core import HpcFoulError
-from hpcfoul_ros.core.health import (
+from hpcfoul_ros.core.streaming.health import (
     ERROR,
     OK,
     WARN,

@@ -9,18 +9,18 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.io import netcdf_file
 
-from hpcfoul_ros.core.atmosphere import isa_density, isa_pressure
-from hpcfoul_ros.core.dose import flight_dose
-from hpcfoul_ros.core.environment import SEASONS, UG_M3, default_environments
-from hpcfoul_ros.core.errors import HpcFoulError
-from hpcfoul_ros.core.flight_profile import default_flight_profile
-from hpcfoul_ros.core.parameters import default_engine
-from hpcfoul_ros.core.profile_io import (
+from hpcfoul_ros.core.chain.atmosphere import isa_density, isa_pressure
+from hpcfoul_ros.core.chain.dose import flight_dose
+from hpcfoul_ros.core.chain.environment import SEASONS, UG_M3, default_environments
+from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
+from hpcfoul_ros.core.chain.parameters import default_engine
+from hpcfoul_ros.core.data.profile_io import (
     environment_from_profile,
     environments_with_profile,
     read_profile_csv,
     read_profile_netcdf,
 )
+from hpcfoul_ros.core.errors import HpcFoulError
 
 G0 = 9.80665
 BIN_SPLIT = (0.2, 0.3, 0.5)  # share of the dust mass in CAMS bins aermr04..06

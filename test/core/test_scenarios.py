@@ -16,7 +16,7 @@ from hpcfoul_ros.core import (
     default_environments,
     default_flight_profile,
 )
-from hpcfoul_ros.core.scenarios import (
+from hpcfoul_ros.core.drivers.scenarios import (
     annualised,
     cycles_to_threshold,
     milestones,

@@ -8,8 +8,8 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from hpcfoul_ros.core import ChainModel, default_engine
-from hpcfoul_ros.core.bridge import correction_factors
-from hpcfoul_ros.core.stacking import fouled_coefficients, stack
+from hpcfoul_ros.core.chain.bridge import correction_factors
+from hpcfoul_ros.core.chain.stacking import fouled_coefficients, stack
 from test import paper_tables as ref
 
 

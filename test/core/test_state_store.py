@@ -9,7 +9,12 @@ from pathlib import Path
 import pytest
 
 from hpcfoul_ros.core import HpcFoulError
-from hpcfoul_ros.core.state_store import STATE_VERSION, load_state, reset_state, save_state
+from hpcfoul_ros.core.streaming.state_store import (
+    STATE_VERSION,
+    load_state,
+    reset_state,
+    save_state,
+)
 
 TRACKER = {'version': 1, 'flight_dose_mg': 12.5, 'nested': {'a': [1, 2.25]}}
 

@@ -13,13 +13,13 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from hpcfoul_ros.core import HpcFoulError, HpcFoulingModel
-from hpcfoul_ros.core.dose import KG_TO_MG, dose_rate_kg_s, flight_dose, integrate_held
-from hpcfoul_ros.core.engine_flow import SurrogateMassFlow
-from hpcfoul_ros.core.environment import SEASONS, default_environments
-from hpcfoul_ros.core.flight_profile import PHASES, default_flight_profile
-from hpcfoul_ros.core.parameters import default_engine
-from hpcfoul_ros.core.scenarios import cycles_to_threshold
-from hpcfoul_ros.core.streaming import (
+from hpcfoul_ros.core.chain.dose import KG_TO_MG, dose_rate_kg_s, flight_dose, integrate_held
+from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
+from hpcfoul_ros.core.chain.environment import SEASONS, default_environments
+from hpcfoul_ros.core.chain.flight_profile import PHASES, default_flight_profile
+from hpcfoul_ros.core.chain.parameters import default_engine
+from hpcfoul_ros.core.drivers.scenarios import cycles_to_threshold
+from hpcfoul_ros.core.streaming.tracker import (
     EngineTracker,
     ScalarDoseRate,
     TrackerConfig,

@@ -21,7 +21,7 @@ import os
 import sys
 from pathlib import Path
 
-from hpcfoul_ros.core import state_store
+from hpcfoul_ros.core.streaming import state_store
 
 FLAG = Path(os.environ['HPCFOUL_FAULT_FLAG'])
 KIND = os.environ.get('HPCFOUL_FAULT_KIND', 'enospc_write')

@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 from hpcfoul_ros.core.errors import HpcFoulError
-from hpcfoul_ros.core.state_store import load_state
+from hpcfoul_ros.core.streaming.state_store import load_state
 
 from ._util import REPO, hpcfoul, make_bag, run_node
 

@@ -6,7 +6,7 @@ random phase sequences (so touchdowns and bounces happen), duplicated and backwa
 timestamps, bursts at 1 kHz and long gaps. An independent oracle written from the
 contract decides which messages must be rejected:
 
-* numbers: finite and inside ``INPUT_LIMITS`` of :mod:`hpcfoul_ros.core.streaming`
+* numbers: finite and inside ``INPUT_LIMITS`` of :mod:`hpcfoul_ros.core.streaming.tracker`
   (altitude [-500, 15000] m, N1 [0, 150] %, Mach [0, 1.5]);
 * strings: a phase of DESIGN.md s.5 (``taxi_out ... parked``) or a configured airport;
 * time: a stamp earlier than the last accepted one ("never decreasing",
@@ -26,11 +26,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hpcfoul_ros.core.engine_flow import SurrogateMassFlow
-from hpcfoul_ros.core.environment import default_environments
-from hpcfoul_ros.core.flight_profile import PHASES, default_flight_profile
-from hpcfoul_ros.core.parameters import default_engine
-from hpcfoul_ros.core.streaming import INPUT_LIMITS, EngineTracker, TrackerConfig
+from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
+from hpcfoul_ros.core.chain.environment import default_environments
+from hpcfoul_ros.core.chain.flight_profile import PHASES, default_flight_profile
+from hpcfoul_ros.core.chain.parameters import default_engine
+from hpcfoul_ros.core.streaming.tracker import INPUT_LIMITS, EngineTracker, TrackerConfig
 
 from ._util import NodeProcess, Probe, check_mass_conservation
 

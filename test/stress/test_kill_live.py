@@ -28,12 +28,12 @@ import time
 import pytest
 
 from hpcfoul_ros.bag_io import FlightBagWriter, iter_bag_samples
-from hpcfoul_ros.core.dose import KG_TO_MG
-from hpcfoul_ros.core.engine_flow import SurrogateMassFlow
-from hpcfoul_ros.core.environment import default_environments
-from hpcfoul_ros.core.flight_profile import default_flight_profile
-from hpcfoul_ros.core.parameters import default_engine
-from hpcfoul_ros.core.streaming import EngineTracker, TrackerConfig
+from hpcfoul_ros.core.chain.dose import KG_TO_MG
+from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
+from hpcfoul_ros.core.chain.environment import default_environments
+from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
+from hpcfoul_ros.core.chain.parameters import default_engine
+from hpcfoul_ros.core.streaming.tracker import EngineTracker, TrackerConfig
 
 from ._util import STRESS, NodeProcess, Probe, check_mass_conservation, make_bag, ros_env
 

@@ -11,7 +11,7 @@ import numpy as np
 import psutil
 
 from hpcfoul_ros.core import ChainModel, HpcFoulingModel
-from hpcfoul_ros.core.model import MG
+from hpcfoul_ros.core.drivers.model import MG
 
 N_FLIGHTS = 100_000
 WASH_EVERY = 1_000

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import pytest
 
-from hpcfoul_ros.core import state_store
 from hpcfoul_ros.core.errors import HpcFoulError
-from hpcfoul_ros.core.state_store import load_state, save_state
+from hpcfoul_ros.core.streaming import state_store
+from hpcfoul_ros.core.streaming.state_store import load_state, save_state
 
 from ._util import REPO, NodeProcess, Probe
 

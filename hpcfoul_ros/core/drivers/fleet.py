@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import HpcFoulError, check_finite_array, check_range
+from ..chain.parameters import EngineParameters
+from ..errors import HpcFoulError, check_finite_array, check_range
 from .model import N_STAGES, ChainModel, EngineState, Performance
-from .parameters import EngineParameters
 from .scenarios import MILESTONE_LEVELS
 
 __all__ = ['DEFAULT_BLOCK', 'MILESTONE_LEVELS', 'Fleet', 'FleetKernel', 'FleetSummary',
@@ -128,7 +128,7 @@ class FleetKernel:
 
         Returns the dose leaving stage 4, (B,) [kg] (a view of a work buffer).
         Eqs. (stator), (clip), (rotor), (throughdose), same operations as
-        :func:`hpcfoul_ros.core.deposition.deposition_step`.
+        :func:`hpcfoul_ros.core.chain.deposition.deposition_step`.
         """
         n = dose_kg.shape[0]
         c, t, a = self.c[:n], self.t[:n], self.a[:n]

@@ -34,9 +34,9 @@ from typing import Any
 
 import numpy as np
 
-from .configio import csv_number, read_csv
-from .environment import SEASONS, UG_M3, AirportEnvironment, EnvironmentSet
-from .errors import HpcFoulError, check_range
+from ..chain.environment import SEASONS, UG_M3, AirportEnvironment, EnvironmentSet
+from ..configio import csv_number, read_csv
+from ..errors import HpcFoulError, check_range
 
 __all__ = [
     'CAMS_DUST_VARIABLES',

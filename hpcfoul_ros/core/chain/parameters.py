@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .configio import ConfigReader, load_yaml, package_config_dir
+from ..configio import ConfigReader, load_yaml, package_config_dir
 
 __all__ = [
     'BridgeParameters',

@@ -14,6 +14,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.interpolate import RegularGridInterpolator
 
+from ..configio import csv_number, read_csv
+from ..errors import HpcFoulError
 from .atmosphere import (
     SEA_LEVEL_PRESSURE,
     SEA_LEVEL_TEMPERATURE,
@@ -22,8 +24,6 @@ from .atmosphere import (
     total_pressure,
     total_temperature,
 )
-from .configio import csv_number, read_csv
-from .errors import HpcFoulError
 from .parameters import MassFlowSurrogateParameters
 
 __all__ = ['DeckMassFlow', 'MassFlowModel', 'SurrogateMassFlow', 'load_mass_flow']

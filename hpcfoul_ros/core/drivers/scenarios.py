@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dose import flight_dose
-from .engine_flow import MassFlowModel
-from .environment import SEASONS, EnvironmentSet, season_index
-from .errors import HpcFoulError, check_range
-from .flight_profile import FlightProfile
+from ..chain.dose import flight_dose
+from ..chain.engine_flow import MassFlowModel
+from ..chain.environment import SEASONS, EnvironmentSet, season_index
+from ..chain.flight_profile import FlightProfile
+from ..errors import HpcFoulError, check_range
 from .model import MG, ChainModel, EngineState
 
 __all__ = [

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .configio import ConfigReader, load_yaml, package_config_dir
-from .errors import HpcFoulError, check_choice
+from ..configio import ConfigReader, load_yaml, package_config_dir
+from ..errors import HpcFoulError, check_choice
 
 __all__ = [
     'SEASONS',

@@ -14,11 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from .bridge import correction_factors, deterioration_driver
-from .deposition import DepositionConstants, deposition_step, normalised_deposition
-from .errors import HpcFoulError, check_finite_array, check_range
-from .parameters import EngineParameters, default_engine
-from .stacking import fouled_coefficients, stack
+from ..chain.bridge import correction_factors, deterioration_driver
+from ..chain.deposition import DepositionConstants, deposition_step, normalised_deposition
+from ..chain.parameters import EngineParameters, default_engine
+from ..chain.stacking import fouled_coefficients, stack
+from ..errors import HpcFoulError, check_finite_array, check_range
 
 __all__ = ['ChainModel', 'EngineState', 'FlightResult', 'HpcFoulingModel', 'Performance']
 

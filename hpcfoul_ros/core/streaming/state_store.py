@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .errors import HpcFoulError
+from ..errors import HpcFoulError
 
 __all__ = ['STATE_FORMAT', 'STATE_VERSION', 'StoredState', 'load_state', 'reset_state',
            'save_state']

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .configio import ConfigReader, load_yaml, package_config_dir
+from ..configio import ConfigReader, load_yaml, package_config_dir
+from ..errors import HpcFoulError, check_choice, check_range
 from .environment import AirportEnvironment
-from .errors import HpcFoulError, check_choice, check_range
 
 __all__ = [
     'AIRBORNE_PHASES',

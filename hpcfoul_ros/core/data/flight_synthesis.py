@@ -3,9 +3,9 @@
 The streams are what ``hpcfoul make-bag`` writes to a bag and what the node
 subscribes to: ``flight_phase`` (phase name), ``altitude`` [m above the airport],
 ``n1`` [% of reference], ``mach`` [-] and ``airport`` (code). Each flight follows
-:class:`~hpcfoul_ros.core.flight_profile.FlightProfile` (paper Table flight_profile)
+:class:`~hpcfoul_ros.core.chain.flight_profile.FlightProfile` (paper Table flight_profile)
 through :meth:`FlightProfile.sample`, so the ramps inside each phase and the
-airports' taxi times are exactly those of :func:`hpcfoul_ros.core.dose.flight_dose`.
+airports' taxi times are exactly those of :func:`hpcfoul_ros.core.chain.dose.flight_dose`.
 
 Timeline of one flight (all stamps integer nanoseconds since the Unix epoch, UTC;
 the season follows the stamp's date): the profile samples every ``1/rate_hz`` from
@@ -38,9 +38,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .environment import EnvironmentSet
-from .errors import HpcFoulError, check_range
-from .flight_profile import FlightProfile
+from ..chain.environment import EnvironmentSet
+from ..chain.flight_profile import FlightProfile
+from ..errors import HpcFoulError, check_range
 
 __all__ = [
     'NOISE_BASE_SIGMA',

@@ -12,7 +12,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from decimal import Decimal
 
-from .errors import HpcFoulError, check_range
+from ..errors import HpcFoulError, check_range
 
 __all__ = [
     'ERROR',

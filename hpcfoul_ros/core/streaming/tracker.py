@@ -5,7 +5,7 @@ node's bag replay and the offline ``hpcfoul replay``: samples of the held input
 signals (``flight_phase``, ``altitude``, ``n1`` and the optional ``mach`` and
 ``airport``) go in through :meth:`EngineTracker.submit`, flights come out.
 
-Integration rule (the same as :func:`hpcfoul_ros.core.dose.integrate_held`):
+Integration rule (the same as :func:`hpcfoul_ros.core.chain.dose.integrate_held`):
 every input is a held signal; each accepted sample closes the interval since the
 previous accepted sample, which is integrated at the dose rate of Eq. (dose)
 evaluated on the values held at its start (zero-order hold, left end point) and
@@ -29,14 +29,14 @@ from typing import Any
 
 import numpy as np
 
-from .dose import KG_TO_MG, dose_rate_kg_s, flight_dose
-from .engine_flow import MassFlowModel, SurrogateMassFlow
-from .environment import SEASONS, AirportEnvironment, EnvironmentSet, season_from_stamp_ns
-from .errors import HpcFoulError, check_choice, check_range
-from .flight_profile import AIRBORNE_PHASES, PHASES, FlightProfile
-from .model import EngineState, FlightResult, HpcFoulingModel
-from .parameters import EngineParameters
-from .scenarios import cycles_to_threshold
+from ..chain.dose import KG_TO_MG, dose_rate_kg_s, flight_dose
+from ..chain.engine_flow import MassFlowModel, SurrogateMassFlow
+from ..chain.environment import SEASONS, AirportEnvironment, EnvironmentSet, season_from_stamp_ns
+from ..chain.flight_profile import AIRBORNE_PHASES, PHASES, FlightProfile
+from ..chain.parameters import EngineParameters
+from ..drivers.model import EngineState, FlightResult, HpcFoulingModel
+from ..drivers.scenarios import cycles_to_threshold
+from ..errors import HpcFoulError, check_choice, check_range
 
 __all__ = [
     'INPUT_LIMITS',
@@ -149,14 +149,14 @@ def validate_node_settings(values: dict[str, Any]) -> None:
 class ScalarDoseRate:
     """Dose rate of Eq. (dose) for one sample in pure ``math`` (a few microseconds).
 
-    Reproduces :func:`hpcfoul_ros.core.dose.dose_rate_kg_s` for the surrogate mass
+    Reproduces :func:`hpcfoul_ros.core.chain.dose.dose_rate_kg_s` for the surrogate mass
     flow (ISA density, fan-face total conditions, corrected-flow power law, linear
     concentration profile, zero above the profile top) to ~1e-15 relative; any other
     mass-flow model falls back to the vectorised function.
     """
 
     def __init__(self, engine: EngineParameters, flow: MassFlowModel) -> None:
-        from . import atmosphere as atm
+        from ..chain import atmosphere as atm
 
         self.engine = engine
         self.flow = flow
@@ -612,7 +612,7 @@ class EngineTracker:
         """Flights left until the loss reaches ``wash_threshold_delta_eta``.
 
         Assumes the current airport and season's return flight from now on
-        (:func:`hpcfoul_ros.core.scenarios.cycles_to_threshold`); ``inf`` if never,
+        (:func:`hpcfoul_ros.core.drivers.scenarios.cycles_to_threshold`); ``inf`` if never,
         ``nan`` while the season is still unknown (auto, no sample yet).
         """
         season = self.season

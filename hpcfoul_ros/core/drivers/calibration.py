@@ -47,17 +47,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .bridge import correction_factors, deterioration_driver
-from .configio import ConfigReader, csv_number, load_yaml, package_config_dir, read_csv
-from .deposition import DepositionConstants, deposition_step
-from .engine_flow import MassFlowModel
-from .environment import SEASONS, EnvironmentSet
-from .errors import HpcFoulError, check_choice, check_range
-from .flight_profile import FlightProfile
+from ..chain.bridge import correction_factors, deterioration_driver
+from ..chain.deposition import DepositionConstants, deposition_step
+from ..chain.engine_flow import MassFlowModel
+from ..chain.environment import SEASONS, EnvironmentSet
+from ..chain.flight_profile import FlightProfile
+from ..chain.parameters import EngineParameters
+from ..chain.stacking import fouled_coefficients, stack
+from ..configio import ConfigReader, csv_number, load_yaml, package_config_dir, read_csv
+from ..errors import HpcFoulError, check_choice, check_range
 from .model import MG
-from .parameters import EngineParameters
 from .scenarios import season_doses_mg
-from .stacking import fouled_coefficients, stack
 
 __all__ = [
     'PARAMETERS',

@@ -1,0 +1,8 @@
+"""Streaming: one engine followed sample by sample, and what keeps it across restarts.
+
+:mod:`.tracker` (held-signal dose integration, touchdown rule, rejections, resume),
+:mod:`.state_store` (versioned, checksummed, atomically written state files) and
+:mod:`.health` (diagnostic levels and messages as pure functions). The ROS node, the replay
+driver and the CLI sit on top of these; this package imports the chain and the drivers and
+never rclpy or message types.
+"""
