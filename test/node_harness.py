@@ -20,6 +20,7 @@ from typing import Any
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import rclpy  # noqa: E402
+from domains import ros_domain  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
@@ -29,7 +30,7 @@ NODE_START_TIMEOUT_S = 30.0
 def ros_env(domain_id: int) -> dict[str, str]:
     env = dict(os.environ)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_DOMAIN_ID'] = str(ros_domain(domain_id))
     env.pop('ROS_STATIC_PEERS', None)
     return env
 
@@ -103,7 +104,7 @@ class Probe:
 
     def __init__(self, domain_id: int) -> None:
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
+        rclpy.init(context=self.context, domain_id=ros_domain(domain_id))
         self.node = rclpy.create_node('probe', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import random
 import struct
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,10 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from hpcfoul_ros.bag_io import (
+sys.path.insert(0, str(Path(__file__).parent))
+from domains import ros_domain  # noqa: E402
+
+from hpcfoul_ros.bag_io import (  # noqa: E402
     OutputRecorder,
     bag_identity,
     bag_topics,
@@ -350,7 +354,7 @@ def test_bag_identity(tmp_path, flight_bag):
 @pytest.fixture
 def ros_env(monkeypatch):
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    monkeypatch.setenv('ROS_DOMAIN_ID', '21')
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(ros_domain(21)))
 
 
 def test_output_recorder_readback(tmp_path, ros_env):
@@ -413,7 +417,8 @@ def test_reader_needs_no_ros():
     import sys
     code = ('import sys, hpcfoul_ros.bag_io, hpcfoul_ros.cli_bags; '
             'sys.exit(1 if "rclpy" in sys.modules else 0)')
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID='22')
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_DOMAIN_ID=str(ros_domain(22)))
     assert subprocess.run([sys.executable, '-c', code], env=env).returncode == 0
 
 

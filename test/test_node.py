@@ -37,7 +37,7 @@ from hpcfoul_ros.flight_publisher import (
 )
 
 sys.path.insert(0, str(Path(__file__).parent))
-from node_harness import NodeProcess, Probe, read_state, ros_env, run_node  # noqa: E402
+from node_harness import NodeProcess, Probe, read_state, ros_domain, ros_env, run_node  # noqa: E402,E501
 
 ENGINE = default_engine()
 ENVS = default_environments()
@@ -509,7 +509,7 @@ def test_publish_during_shutdown_is_not_an_error(tmp_path, monkeypatch):
     from hpcfoul_ros.node import FoulingNode
 
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    monkeypatch.setenv('ROS_DOMAIN_ID', '19')
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(ros_domain(19)))
     context = rclpy.Context()
     rclpy.init(context=context)
     node = FoulingNode(context=context, parameter_overrides=[
