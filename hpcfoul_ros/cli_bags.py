@@ -28,7 +28,7 @@ from .core.errors import HpcFoulError
 
 __all__ = ['SAMPLE_BAGS', 'register', 'replay_bag', 'write_flight_bag']
 
-#: The shipped sample bags in ``bags/`` (name -> make-bag settings), see README.
+#: The shipped sample bags in ``bags/`` (name -> make-bag settings), see docs/bags.md.
 SAMPLE_BAGS: dict[str, dict[str, Any]] = {
     'rak_jja_day': {'airport': 'RAK', 'start': '2026-07-01T05:00:00Z', 'flights': 4,
                     'compress': True},

@@ -473,7 +473,7 @@ class FoulingNode(Node):
     def run_replay(self) -> None:
         """Replay ``bag`` through the tracker, publishing as it goes; final state saved.
 
-        Crash-safe and idempotent (README "Reliability"): the state file is checkpointed
+        Crash-safe and idempotent (docs/reliability.md): the state file is checkpointed
         at every touchdown together with the replay position (bag identity digest and
         samples consumed, :class:`hpcfoul_ros.bag_io.ReplayCursor`), in one atomic write.
         A restart with the same state file and bag skips what was applied already, so a

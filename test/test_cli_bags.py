@@ -196,7 +196,7 @@ def test_sample_bags_regenerate_identically(capsys, tmp_path):
 
 
 def test_sample_bags_replay(capsys):
-    # bags/rak_jja_day: one RAK JJA day of four return flights (README "Flight bags").
+    # bags/rak_jja_day: one RAK JJA day of four return flights (docs/bags.md).
     _, rep, _ = run(capsys, 'replay', str(SAMPLE_DIR / 'rak_jja_day'), '--json')
     assert rep['cycles'] == 4 and rep['rejected_samples'] == 0
     assert {f['season'] for f in rep['flights']} == {'JJA'}

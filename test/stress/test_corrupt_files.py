@@ -3,7 +3,7 @@
 * State files truncated, bit-flipped, emptied or replaced by foreign JSON: the node
   (and ``hpcfoul replay --state-file``) refuses to start with an error naming the
   file, exits non-zero, leaves the file byte-identical and the previous good state
-  ``<file>.bak`` beside it; copying the ``.bak`` back (README "Reliability") restores
+  ``<file>.bak`` beside it; copying the ``.bak`` back (docs/reliability.md) restores
   a working engine state.
 * Corrupt or truncated bags, malformed engine/environments/flight-profile YAML and
   malformed ROS params files: one clear error naming the file (and the field where
@@ -135,7 +135,7 @@ def test_node_refuses_bit_flipped_state_files(good, tmp_path):
 
 
 def test_restoring_bak_as_the_readme_says_gives_the_good_state_back(good, tmp_path):
-    """README "Reliability": copy <file>.bak over the corrupt file, replay what came after."""
+    """docs/reliability.md: copy <file>.bak over the corrupt file, replay what came after."""
     target = corrupt_copy(good, tmp_path, good['text'][:100])
     node_refuses(tmp_path, target)
     shutil.copyfile(tmp_path / 'eng.json.bak', target)  # the documented restore
