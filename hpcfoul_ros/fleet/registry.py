@@ -1,0 +1,349 @@
+"""The fleet registry: one SQLite database keyed by engine serial (DESIGN.md s.10).
+
+Tables (all keyed by the serial as text, bound as a parameter -- never part of SQL):
+
+* ``engines``: the current state of each engine (the tracker state and ``replay``
+  record as JSON, the summary columns, flights to wash and, when the prognostics
+  estimate fills them, its P5/P95), and the aircraft it is on now;
+* ``flights``: one row per flight cycle, primary key (serial, cycle), so a flight
+  can never be counted twice;
+* ``bags``: each replayed bag of an engine (``done`` or ``failed`` with the error);
+* ``washes``: the washes recorded in the engine state;
+* ``installs``: the aircraft an engine was installed on, from when. The state
+  belongs to the serial, so an engine swap moves it with the engine.
+
+Journal mode WAL: readers (``hpcfoul fleet-status``) never block the writer and
+see the last committed batch. Each bag of an engine is recorded in one
+transaction (:meth:`Registry.record_bag`): its flights, the new state and the bag's
+``done`` mark together, so a kill -9 leaves either all of it or none.
+``synchronous=FULL``: a committed batch survives a crash of the machine too.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sqlite3
+import time
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+from ..core.errors import HpcFoulError
+
+__all__ = ['SCHEMA_VERSION', 'STATUS_COLUMNS', 'Registry']
+
+SCHEMA_VERSION = 1
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS engines (
+    serial TEXT PRIMARY KEY,
+    aircraft TEXT,
+    state_json TEXT,
+    replay_json TEXT,
+    cycles INTEGER NOT NULL DEFAULT 0,
+    eta_hpc REAL,
+    delta_eta REAL,
+    d_overall REAL,
+    flights_to_wash REAL,
+    flights_to_wash_p5 REAL,
+    flights_to_wash_p95 REAL,
+    last_touchdown_ns INTEGER,
+    updated_unix_ns INTEGER NOT NULL
+);
+CREATE TABLE IF NOT EXISTS flights (
+    serial TEXT NOT NULL REFERENCES engines(serial),
+    cycle INTEGER NOT NULL,
+    dose_mg REAL NOT NULL,
+    touchdown_ns INTEGER NOT NULL,
+    eta_hpc REAL NOT NULL,
+    delta_eta REAL NOT NULL,
+    d_overall REAL,
+    airport TEXT,
+    season TEXT,
+    aircraft TEXT,
+    bag TEXT,
+    PRIMARY KEY (serial, cycle)
+);
+CREATE TABLE IF NOT EXISTS bags (
+    serial TEXT NOT NULL REFERENCES engines(serial),
+    path TEXT NOT NULL,
+    digest TEXT,
+    status TEXT NOT NULL CHECK (status IN ('done', 'failed')),
+    error TEXT,
+    flights INTEGER NOT NULL DEFAULT 0,
+    rejected_samples INTEGER,
+    skipped_samples INTEGER,
+    seconds REAL,
+    finished_unix_ns INTEGER NOT NULL,
+    PRIMARY KEY (serial, path)
+);
+CREATE TABLE IF NOT EXISTS washes (
+    serial TEXT NOT NULL REFERENCES engines(serial),
+    seq INTEGER NOT NULL,
+    cycle INTEGER NOT NULL,
+    stamp_ns INTEGER,
+    recovery_fraction REAL,
+    removed_mg REAL,
+    PRIMARY KEY (serial, seq)
+);
+CREATE TABLE IF NOT EXISTS installs (
+    serial TEXT NOT NULL REFERENCES engines(serial),
+    aircraft TEXT NOT NULL,
+    from_cycle INTEGER NOT NULL,
+    from_ns INTEGER,
+    recorded_unix_ns INTEGER NOT NULL,
+    PRIMARY KEY (serial, from_cycle, aircraft)
+);
+"""
+
+#: ``fleet-status`` columns, in order.
+STATUS_COLUMNS = ('serial', 'aircraft', 'cycles', 'eta_hpc', 'delta_eta', 'flights_to_wash',
+                  'flights_to_wash_p5', 'flights_to_wash_p95', 'last_touchdown_ns',
+                  'bags_done', 'bags_failed', 'last_error')
+
+
+def _num(value: Any) -> float | None:
+    if value is None:
+        return None
+    v = float(value)
+    return None if math.isnan(v) else v
+
+
+class Registry:
+    """The fleet registry at ``path`` (created with its schema when missing).
+
+    Parameters
+    ----------
+    path : path-like
+        The SQLite file.
+    readonly : bool
+        Open an existing database for reading only (``fleet-status``).
+    timeout_s : float
+        How long a statement waits for a lock held by another connection [s].
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, readonly: bool = False,
+                 timeout_s: float = 30.0) -> None:
+        self.path = Path(path)
+        try:
+            if readonly:
+                if not self.path.is_file():
+                    raise HpcFoulError(f'--db {self.path}: no such fleet registry')
+                uri = f'{self.path.resolve().as_uri()}?mode=ro'
+                self.conn = sqlite3.connect(uri, uri=True, timeout=timeout_s,
+                                            isolation_level=None)
+            else:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self.conn = sqlite3.connect(self.path, timeout=timeout_s, isolation_level=None)
+                self.conn.execute('PRAGMA journal_mode=WAL')
+                self.conn.execute('PRAGMA synchronous=FULL')
+                self.conn.execute('PRAGMA foreign_keys=ON')
+                self.conn.executescript(
+                    'BEGIN IMMEDIATE;' + _SCHEMA + 'INSERT OR IGNORE INTO meta VALUES '
+                    f"('schema_version', '{SCHEMA_VERSION}'); COMMIT;")
+            row = self.conn.execute("SELECT value FROM meta WHERE key='schema_version'"
+                                    ).fetchone()
+        except sqlite3.DatabaseError as err:
+            raise HpcFoulError(f'--db {self.path}: not a usable fleet registry ({err})') from err
+        if row is None or row[0] != str(SCHEMA_VERSION):
+            raise HpcFoulError(f'--db {self.path}: schema version {row and row[0]!r} is not the '
+                               f'supported {SCHEMA_VERSION}')
+
+    # ------------------------------------------------------------ plumbing
+    def close(self) -> None:
+        self.conn.close()
+
+    def __enter__(self) -> Registry:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    class _Tx:
+        def __init__(self, conn: sqlite3.Connection) -> None:
+            self.conn = conn
+
+        def __enter__(self) -> sqlite3.Connection:
+            self.conn.execute('BEGIN IMMEDIATE')
+            return self.conn
+
+        def __exit__(self, exc_type: Any, *rest: object) -> None:
+            self.conn.execute('COMMIT' if exc_type is None else 'ROLLBACK')
+
+    def transaction(self) -> Registry._Tx:
+        """``with registry.transaction() as conn:`` -- one write transaction."""
+        return Registry._Tx(self.conn)
+
+    # --------------------------------------------------------------- reads
+    def engine(self, serial: str) -> dict[str, Any] | None:
+        """The ``engines`` row of ``serial`` with ``state``/``replay`` decoded, or None."""
+        cur = self.conn.execute('SELECT * FROM engines WHERE serial = ?', (serial,))
+        row = cur.fetchone()
+        if row is None:
+            return None
+        out = dict(zip([d[0] for d in cur.description], row))
+        out['state'] = json.loads(out.pop('state_json')) if out['state_json'] else None
+        out['replay'] = json.loads(out.pop('replay_json')) if out['replay_json'] else None
+        return out
+
+    def serials(self) -> list[str]:
+        return [r[0] for r in self.conn.execute('SELECT serial FROM engines ORDER BY serial')]
+
+    def done_bags(self, serial: str) -> dict[str, str | None]:
+        """Bags recorded ``done`` for ``serial``: path -> bag digest."""
+        return dict(self.conn.execute(
+            "SELECT path, digest FROM bags WHERE serial = ? AND status = 'done'", (serial,)))
+
+    def flights(self, serial: str) -> list[dict[str, Any]]:
+        cur = self.conn.execute('SELECT * FROM flights WHERE serial = ? ORDER BY cycle',
+                                (serial,))
+        names = [d[0] for d in cur.description]
+        return [dict(zip(names, r)) for r in cur]
+
+    def iter_flights(self, serials: Iterable[str] | None = None, batch: int = 65536,
+                     ) -> Iterator[list[tuple]]:
+        """Flight rows (``flights`` columns) in batches, by serial then cycle."""
+        wanted = None if serials is None else list(serials)
+        groups = [None] if wanted is None else wanted
+        for serial in groups:
+            if serial is None:
+                cur = self.conn.execute('SELECT * FROM flights ORDER BY serial, cycle')
+            else:
+                cur = self.conn.execute('SELECT * FROM flights WHERE serial = ? ORDER BY cycle',
+                                        (serial,))
+            while rows := cur.fetchmany(batch):
+                yield rows
+
+    def flight_columns(self) -> list[str]:
+        return [r[1] for r in self.conn.execute('PRAGMA table_info(flights)')]
+
+    def bags(self, serial: str) -> list[dict[str, Any]]:
+        """The recorded bags of ``serial`` (``path``, ``status``, ``error``), oldest first."""
+        cur = self.conn.execute('SELECT path, status, error FROM bags WHERE serial = ? ORDER BY '
+                                'finished_unix_ns', (serial,))
+        return [{'path': p, 'status': s, 'error': e} for p, s, e in cur]
+
+    def installs(self, serial: str) -> list[dict[str, Any]]:
+        cur = self.conn.execute('SELECT aircraft, from_cycle, from_ns FROM installs WHERE '
+                                'serial = ? ORDER BY from_cycle, recorded_unix_ns', (serial,))
+        return [{'aircraft': a, 'from_cycle': c, 'from_ns': t} for a, c, t in cur]
+
+    def washes(self, serial: str) -> list[dict[str, Any]]:
+        cur = self.conn.execute('SELECT cycle, stamp_ns, recovery_fraction, removed_mg FROM '
+                                'washes WHERE serial = ? ORDER BY seq', (serial,))
+        return [{'cycle': c, 'stamp_ns': t, 'recovery_fraction': f, 'removed_mg': m}
+                for c, t, f, m in cur]
+
+    def status(self) -> list[dict[str, Any]]:
+        """Every engine ranked by flights to wash (soonest first; unknown last)."""
+        sql = """
+        SELECT e.serial, e.aircraft, e.cycles, e.eta_hpc, e.delta_eta, e.flights_to_wash,
+               e.flights_to_wash_p5, e.flights_to_wash_p95, e.last_touchdown_ns,
+               (SELECT COUNT(*) FROM bags b WHERE b.serial = e.serial AND b.status = 'done'),
+               (SELECT COUNT(*) FROM bags b WHERE b.serial = e.serial AND b.status = 'failed'),
+               (SELECT b.error FROM bags b WHERE b.serial = e.serial AND b.status = 'failed'
+                ORDER BY b.finished_unix_ns DESC LIMIT 1)
+        FROM engines e
+        ORDER BY e.flights_to_wash IS NULL, e.flights_to_wash, e.serial
+        """
+        rows = [dict(zip(STATUS_COLUMNS, r)) for r in self.conn.execute(sql)]
+        for r in rows:
+            for k in ('eta_hpc', 'delta_eta', 'flights_to_wash', 'flights_to_wash_p5',
+                      'flights_to_wash_p95'):
+                r[k] = _num(r[k])
+        return rows
+
+    # -------------------------------------------------------------- writes
+    def _ensure_engine(self, conn: sqlite3.Connection, serial: str) -> None:
+        conn.execute('INSERT OR IGNORE INTO engines (serial, updated_unix_ns) VALUES (?, ?)',
+                     (serial, time.time_ns()))
+
+    def _install(self, conn: sqlite3.Connection, serial: str, aircraft: str | None,
+                 from_cycle: int, from_ns: int | None) -> None:
+        if not aircraft:
+            return
+        cur = conn.execute('SELECT aircraft FROM engines WHERE serial = ?', (serial,)).fetchone()
+        if cur is not None and cur[0] == aircraft:
+            return
+        conn.execute('INSERT OR IGNORE INTO installs VALUES (?, ?, ?, ?, ?)',
+                     (serial, aircraft, from_cycle, from_ns, time.time_ns()))
+        conn.execute('UPDATE engines SET aircraft = ? WHERE serial = ?', (aircraft, serial))
+
+    def install(self, serial: str, aircraft: str, from_ns: int | None = None) -> None:
+        """Record that engine ``serial`` is on ``aircraft`` from its next cycle on."""
+        with self.transaction() as conn:
+            self._ensure_engine(conn, serial)
+            cycles = conn.execute('SELECT cycles FROM engines WHERE serial = ?',
+                                  (serial,)).fetchone()[0]
+            self._install(conn, serial, aircraft, int(cycles), from_ns)
+
+    def _write_state(self, conn: sqlite3.Connection, serial: str, state: dict[str, Any],
+                     replay: dict[str, Any] | None, summary: dict[str, Any]) -> None:
+        washes = state.get('engine_state', {}).get('washes', [])
+        conn.execute('DELETE FROM washes WHERE serial = ?', (serial,))
+        conn.executemany('INSERT INTO washes VALUES (?, ?, ?, ?, ?, ?)',
+                         [(serial, i, int(w.get('cycle', 0)), w.get('stamp_ns'),
+                           w.get('recovery_fraction'), w.get('removed_mg'))
+                          for i, w in enumerate(washes)])
+        flights = state.get('flights') or []
+        last_td = flights[-1]['touchdown_ns'] if flights else None
+        conn.execute(
+            'UPDATE engines SET state_json = ?, replay_json = ?, cycles = ?, eta_hpc = ?, '
+            'delta_eta = ?, d_overall = ?, flights_to_wash = ?, last_touchdown_ns = ?, '
+            'updated_unix_ns = ? WHERE serial = ?',
+            (json.dumps(state, allow_nan=True, separators=(',', ':')),
+             None if replay is None else json.dumps(replay, separators=(',', ':')),
+             int(summary['cycles']), summary.get('eta_hpc'), summary.get('delta_eta'),
+             summary.get('d_overall'), summary.get('flights_to_wash'), last_td,
+             time.time_ns(), serial))
+
+    def record_bag(self, serial: str, bag: str, digest: str | None, result: dict[str, Any],
+                   aircraft: str | None = None, bag_start_ns: int | None = None) -> None:
+        """Record one replayed bag of ``serial`` in one transaction.
+
+        ``result`` is a :func:`hpcfoul_ros.fleet.task.replay_bag_task` result. When it
+        succeeded: its flights, the new state and the bag's ``done`` mark; when it
+        failed: the bag's ``failed`` mark with the error (the state is unchanged).
+        """
+        now = time.time_ns()
+        with self.transaction() as conn:
+            self._ensure_engine(conn, serial)
+            if not result.get('ok'):
+                conn.execute('INSERT OR REPLACE INTO bags VALUES (?, ?, ?, ?, ?, 0, NULL, NULL, '
+                             '?, ?)', (serial, bag, digest, 'failed', result.get('error'),
+                                       result.get('seconds'), now))
+                return
+            rows = result['flights']
+            first_cycle = rows[0]['cycle'] if rows else int(result['summary']['cycles']) + 1
+            self._install(conn, serial, aircraft, first_cycle - 1, bag_start_ns)
+            current = conn.execute('SELECT aircraft FROM engines WHERE serial = ?',
+                                   (serial,)).fetchone()[0]
+            conn.executemany(
+                'INSERT INTO flights VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)',
+                [(serial, f['cycle'], f['dose_mg'], f['touchdown_ns'], f['eta_hpc'],
+                  f['delta_eta'], f.get('d_overall'), f.get('airport'), f.get('season'),
+                  current, bag) for f in rows])
+            self._write_state(conn, serial, result['state'], result['replay'],
+                              result['summary'])
+            s = result['summary']
+            conn.execute('INSERT OR REPLACE INTO bags VALUES (?, ?, ?, ?, NULL, ?, ?, ?, ?, ?)',
+                         (serial, bag, digest, 'done', len(rows), s.get('rejected_samples'),
+                          s.get('skipped_samples'), result.get('seconds'), now))
+
+    def set_state(self, serial: str, state: dict[str, Any], summary: dict[str, Any]) -> None:
+        """Replace the state of ``serial`` (e.g. after a wash), keeping its replay record."""
+        with self.transaction() as conn:
+            self._ensure_engine(conn, serial)
+            row = conn.execute('SELECT replay_json FROM engines WHERE serial = ?',
+                               (serial,)).fetchone()
+            replay = json.loads(row[0]) if row and row[0] else None
+            self._write_state(conn, serial, state, replay, summary)
+
+    def set_prognosis(self, serial: str, p5: float | None, p95: float | None) -> None:
+        """Store the prognostics estimate of flights to wash (P5, P95) of ``serial``."""
+        with self.transaction() as conn:
+            conn.execute('UPDATE engines SET flights_to_wash_p5 = ?, flights_to_wash_p95 = ? '
+                         'WHERE serial = ?', (p5, p95, serial))

@@ -1,0 +1,250 @@
+"""Fleet replay on Dask ``distributed``: engines in parallel, each engine's bags in order.
+
+DESIGN.md s.10. The client (this process) keeps one task in flight per engine: the
+engine's next bag, with the state its previous bag left. When a task finishes, its
+result is recorded in the registry in one transaction (flights, state, the bag's
+``done`` mark), the engine's state file ``DIR/engines/<key>.state.json`` is
+rewritten (:func:`hpcfoul_ros.core.streaming.state_store.save_state`, the format of
+``hpcfoul replay --state-file``) and the engine's next bag is submitted. So:
+
+* a kill -9 at any moment loses at most the bags in flight; a restart skips the bags
+  recorded ``done`` (same path and bag digest) and starts each engine from its
+  registry state -- no flight is counted twice (and ``flights`` has primary key
+  (serial, cycle));
+* workers need to read the bags, nothing else: the registry and ``DIR`` are written
+  by the client only;
+* a bag that fails is recorded ``failed`` with its error, the engine goes on with its
+  next bag from the unchanged state, and the other engines are not touched.
+
+Engine serials never become paths: files are named by
+:func:`hpcfoul_ros.fleet.manifest.serial_key`.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..core.errors import HpcFoulError
+from .manifest import BagEntry, EngineJob
+from .registry import Registry
+
+__all__ = ['FleetRun', 'LOOPBACK', 'run_fleet', 'start_client']
+
+#: A LocalCluster listens here only (DESIGN.md s.10; the machine's rule for test servers).
+LOOPBACK = '127.0.0.1'
+
+
+@dataclass
+class FleetRun:
+    """What one :func:`run_fleet` call did."""
+
+    engines: dict[str, dict[str, Any]] = field(default_factory=dict)
+    replayed: int = 0
+    skipped: int = 0
+    failed: int = 0
+    flights: int = 0
+    rows: int = 0
+    registry_seconds: float = 0.0
+    task_seconds: float = 0.0
+    worker_rss: dict[int, list[int]] = field(default_factory=dict)
+    scheduler: str = ''
+    workers: int = 0
+    seconds: float = 0.0
+
+
+def start_client(workers: int, threads_per_worker: int, scheduler: str | None) -> Any:
+    """A Dask client: an existing ``scheduler`` or a LocalCluster on the loopback."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout='30s')
+        except OSError as err:
+            raise HpcFoulError(f'--scheduler {scheduler}: cannot connect ({err})') from err
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker,
+                           processes=True, host=LOOPBACK, scheduler_port=0,
+                           dashboard_address=None, silence_logs=40)
+    return Client(cluster)
+
+
+class _Lock:
+    """Exclusive lock of ``DIR`` (``DIR/.fleet-replay.lock``): one fleet replay at a time."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = out / '.fleet-replay.lock'
+        self.fh = open(self.path, 'a')  # noqa: SIM115 - held for the run
+        try:
+            fcntl.flock(self.fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as err:
+            self.fh.close()
+            raise HpcFoulError(f'--out {out}: another fleet-replay is running on it') from err
+
+    def release(self) -> None:
+        self.fh.close()
+
+
+def _state_path(out: Path, job: EngineJob) -> Path:
+    return out / 'engines' / f'{job.key}.state.json'
+
+
+def _pending(job: EngineJob, registry: Registry) -> tuple[list[BagEntry], int]:
+    """The engine's bags not yet ``done`` (same path and digest) and the number skipped."""
+    from ..bag_io import bag_identity
+
+    done = registry.done_bags(job.serial)
+    todo = []
+    for bag in job.bags:
+        if bag.path in done:
+            try:
+                if bag_identity(bag.path)['digest'] == done[bag.path]:
+                    continue
+            except HpcFoulError:
+                pass  # unreadable now: replaying it reports why
+        todo.append(bag)
+    return todo, len(job.bags) - len(todo)
+
+
+def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
+              db: str | os.PathLike[str], config: dict[str, Any], *, workers: int = 2,
+              threads_per_worker: int = 1, scheduler: str | None = None,
+              progress: bool = True, client: Any = None,
+              on_bag: Callable[[str, BagEntry, dict], None] | None = None) -> FleetRun:
+    """Replay every engine's pending bags; record them in the registry ``db``.
+
+    Parameters
+    ----------
+    jobs : list of EngineJob
+        From :func:`hpcfoul_ros.fleet.manifest.read_manifest`.
+    out : path-like
+        Output folder (state files, ``flights.parquet``, the lock).
+    db : path-like
+        The registry (created when missing).
+    config : dict
+        Model configuration options (:data:`hpcfoul_ros.fleet.task.CONFIG_KEYS`).
+    workers, threads_per_worker, scheduler
+        The Dask cluster (:func:`start_client`), unless ``client`` is given.
+    progress : bool
+        A tqdm bar of bags on stderr.
+    on_bag : callable, optional
+        ``on_bag(serial, bag, result)`` after each bag is recorded.
+    """
+    from .export import write_flights_parquet
+
+    t_start = time.perf_counter()
+    out_dir = Path(out)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / 'engines').mkdir(exist_ok=True)
+    except OSError as err:
+        raise HpcFoulError(f'--out {out_dir}: cannot create ({err.strerror or err})') from err
+    lock = _Lock(out_dir)
+    run = FleetRun()
+    registry = Registry(db)
+    own_client = client is None
+    try:
+        queues: dict[str, list[BagEntry]] = {}
+        states: dict[str, tuple[dict | None, dict | None]] = {}
+        by_serial = {job.serial: job for job in jobs}
+        for job in jobs:
+            todo, skipped = _pending(job, registry)
+            run.skipped += skipped
+            queues[job.serial] = todo
+            row = registry.engine(job.serial)
+            states[job.serial] = (row['state'], row['replay']) if row else (None, None)
+        total = sum(len(q) for q in queues.values())
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, file=sys.stderr, unit='bag', desc='fleet-replay',
+                   disable=not progress, mininterval=0.5, leave=False)
+        if own_client and total:
+            client = start_client(workers, threads_per_worker, scheduler)
+        if client is not None:
+            run.scheduler = client.scheduler.address
+            run.workers = len(client.scheduler_info()['workers'])
+        if total:
+            _drive(client, queues, states, by_serial, config, out_dir, registry, run, bar,
+                   on_bag)
+        bar.close()
+        run.rows = write_flights_parquet(registry, list(by_serial), out_dir / 'flights.parquet')
+        for job in jobs:
+            row = registry.engine(job.serial) or {}
+            failures = [b for b in registry.bags(job.serial) if b['status'] == 'failed']
+            run.engines[job.serial] = {
+                'cycles': int(row.get('cycles') or 0), 'eta_hpc': row.get('eta_hpc'),
+                'delta_eta': row.get('delta_eta'), 'flights_to_wash': row.get('flights_to_wash'),
+                'aircraft': row.get('aircraft'), 'bags': len(job.bags),
+                'failed_bags': [{'bag': b['path'], 'error': b['error']} for b in failures],
+                'state_file': str(_state_path(out_dir, job)) if row.get('state') else None}
+    finally:
+        if own_client and client is not None:
+            cluster = getattr(client, 'cluster', None)
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        registry.close()
+        lock.release()
+    run.seconds = time.perf_counter() - t_start
+    return run
+
+def _drive(client: Any, queues: dict[str, list[BagEntry]], states: dict[str, tuple],
+           by_serial: dict[str, EngineJob], config: dict[str, Any], out_dir: Path,
+           registry: Registry, run: FleetRun, bar: Any,
+           on_bag: Callable[[str, BagEntry, dict], None] | None) -> None:
+    """One task in flight per engine; record each result, then submit the engine's next bag."""
+    from distributed import as_completed
+
+    from ..core.streaming.state_store import save_state
+    from .task import replay_bag_task
+
+    pending = as_completed()
+    owner: dict[str, tuple[str, BagEntry]] = {}
+
+    def submit(serial: str) -> None:
+        if not queues[serial]:
+            return
+        bag = queues[serial].pop(0)
+        state, replay = states[serial]
+        fut = client.submit(replay_bag_task, config, bag.path, bag.airport, state, replay,
+                            pure=False, key=f'fleet-bag-{by_serial[serial].key}-{bag.line}'
+                            f'-{time.time_ns()}')
+        owner[fut.key] = (serial, bag)
+        pending.add(fut)
+
+    for serial in queues:
+        submit(serial)
+    for fut in pending:
+        serial, bag = owner.pop(fut.key)
+        try:
+            result = fut.result()
+        except Exception as err:  # noqa: BLE001 - a worker crash is this bag's failure
+            result = {'ok': False, 'error': f'{type(err).__name__}: {err}'}
+        fut.release()
+        t0 = time.perf_counter()
+        digest = None
+        if result.get('ok'):
+            digest = (result.get('replay') or {}).get('digest')
+        registry.record_bag(serial, bag.path, digest, result, bag.aircraft, bag.start_ns)
+        if result.get('ok'):
+            states[serial] = (result['state'], result['replay'])
+            save_state(_state_path(out_dir, by_serial[serial]), serial, result['state'],
+                       result['replay'])
+            run.replayed += 1
+            run.flights += len(result['flights'])
+        else:
+            run.failed += 1
+        run.registry_seconds += time.perf_counter() - t0
+        run.task_seconds += float(result.get('seconds') or 0.0)
+        if result.get('pid'):
+            run.worker_rss.setdefault(int(result['pid']), []).append(
+                int(result.get('rss_bytes') or 0))
+        if on_bag is not None:
+            on_bag(serial, bag, result)
+        bar.update(1)
+        submit(serial)

@@ -1,0 +1,120 @@
+"""The per-bag work of a fleet replay, as a Dask worker runs it (DESIGN.md s.10).
+
+:func:`replay_bag_task` replays one bag of one engine from the state the previous
+bag left, through the project's single replay function
+(:func:`hpcfoul_ros.cli_bags.replay_bag`, the one ``hpcfoul replay`` uses), and
+returns plain data: the new tracker state and ``replay`` record, one row per flight
+(the touchdown checkpoint of the replay driver gives the state after each flight),
+and the summary. No physics and no replay loop live here. A bag the replay refuses
+(:class:`HpcFoulError`) comes back as ``{'ok': False, 'error': ...}``: the caller
+reports it for that engine and goes on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+from typing import Any
+
+from ..core.errors import HpcFoulError
+
+__all__ = ['CONFIG_KEYS', 'replay_bag_task', 'worker_context']
+
+#: The ``hpcfoul`` common options a worker needs to rebuild the model configuration.
+CONFIG_KEYS = ('engine', 'environments', 'flight_profile', 'engine_deck', 'profile',
+               'profile_airport', 'profile_taxi', 'profile_location')
+
+_CONTEXTS: dict[tuple, Any] = {}
+
+
+def worker_context(config: dict[str, Any]) -> Any:
+    """The :class:`hpcfoul_ros.cli.Context` of ``config`` (built once per worker process)."""
+    key = tuple((k, repr(config.get(k))) for k in CONFIG_KEYS)
+    ctx = _CONTEXTS.get(key)
+    if ctx is None:
+        from ..cli import Context
+
+        ctx = Context(argparse.Namespace(**{k: config.get(k) for k in CONFIG_KEYS}))
+        _CONTEXTS.clear()  # one configuration per run: keep one
+        _CONTEXTS[key] = ctx
+    return ctx
+
+
+def _rss_bytes() -> int:
+    try:
+        import psutil
+
+        return int(psutil.Process().memory_info().rss)
+    except Exception:  # noqa: BLE001 - RSS is a report, never a failure
+        return 0
+
+
+def _finite(value: float) -> float | None:
+    return None if math.isnan(value) else float(value)
+
+
+def replay_bag_task(config: dict[str, Any], bag: str, airport: str | None,
+                    state: dict[str, Any] | None, replay: dict[str, Any] | None,
+                    ) -> dict[str, Any]:
+    """Replay ``bag`` from ``state``; return the new state, the flights and the summary.
+
+    Parameters
+    ----------
+    config : dict
+        The common options of :data:`CONFIG_KEYS` (paths or None for the shipped files).
+    bag : str
+        rosbag2 directory or ``.mcap`` file, readable on the worker.
+    airport : str or None
+        Airport while no ``airport`` sample is held (``hpcfoul replay --airport``).
+    state, replay : dict or None
+        Tracker state and ``replay`` record left by the engine's previous bag.
+
+    Returns
+    -------
+    dict
+        ``ok``; when true: ``state``, ``replay``, ``flights`` (``cycle``, ``dose_mg``
+        [mg], ``touchdown_ns`` [ns], ``eta_hpc`` [-], ``delta_eta`` [-], ``d_overall``
+        [-], ``airport``, ``season``), ``summary`` (``cycles``, ``eta_hpc``,
+        ``delta_eta``, ``d_overall``, ``rejected_samples``, ``gaps``, ``samples``,
+        ``skipped_samples``, ``flights_to_wash``), ``seconds`` [s], ``rss_bytes``,
+        ``pid``; when false: ``error``.
+    """
+    from ..bag_io import DEFAULT_TOPIC_MAP
+    from ..cli_bags import replay_bag
+    from ..core.streaming.tracker import TrackerConfig
+
+    t0 = time.perf_counter()
+    flights: list[dict[str, Any]] = []
+
+    def on_touchdown(trk: Any, record: dict) -> None:
+        res = trk.result()
+        last = trk.flights[-1]
+        flights.append({'cycle': int(last['cycle']), 'dose_mg': float(last['dose_mg']),
+                        'touchdown_ns': int(last['touchdown_ns']),
+                        'eta_hpc': float(res.eta_hpc), 'delta_eta': float(res.delta_eta),
+                        'd_overall': float(res.d_overall), 'airport': last.get('airport'),
+                        'season': last.get('season')})
+
+    try:
+        ctx = worker_context(config)
+        config_kw: dict[str, Any] = {'season': 'auto'}
+        if airport:
+            config_kw['airport'] = airport
+        tracker = replay_bag(bag, ctx, TrackerConfig(**config_kw),
+                             {k: k for k in DEFAULT_TOPIC_MAP}, state, replay,
+                             checkpoint=on_touchdown)
+        res = tracker.result()
+        summary = {'cycles': int(tracker.model.state.cycles), 'eta_hpc': float(res.eta_hpc),
+                   'delta_eta': float(res.delta_eta), 'd_overall': float(res.d_overall),
+                   'rejected_samples': int(tracker.rejected_samples), 'gaps': int(tracker.gaps),
+                   'samples': int(tracker.samples),
+                   'skipped_samples': int(getattr(tracker, 'skipped_samples', 0)),
+                   'flights_to_wash': _finite(tracker.cycles_to_threshold())}
+        out = {'ok': True, 'state': tracker.to_dict(), 'replay': tracker.replay_record,
+               'flights': flights, 'summary': summary}
+    except HpcFoulError as err:
+        out = {'ok': False, 'error': str(err)}
+    out.update(seconds=time.perf_counter() - t0, rss_bytes=_rss_bytes(), pid=os.getpid())
+    return out
