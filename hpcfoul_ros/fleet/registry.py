@@ -163,11 +163,12 @@ class Registry:
         self.close()
 
     class _Tx:
-        def __init__(self, conn: sqlite3.Connection) -> None:
+        def __init__(self, conn: sqlite3.Connection, begin: str = 'BEGIN IMMEDIATE') -> None:
             self.conn = conn
+            self.begin = begin
 
         def __enter__(self) -> sqlite3.Connection:
-            self.conn.execute('BEGIN IMMEDIATE')
+            self.conn.execute(self.begin)
             return self.conn
 
         def __exit__(self, exc_type: Any, *rest: object) -> None:
@@ -176,6 +177,10 @@ class Registry:
     def transaction(self) -> Registry._Tx:
         """``with registry.transaction() as conn:`` -- one write transaction."""
         return Registry._Tx(self.conn)
+
+    def snapshot(self) -> Registry._Tx:
+        """``with registry.snapshot():`` -- reads inside see one committed state (WAL)."""
+        return Registry._Tx(self.conn, 'BEGIN DEFERRED')
 
     # --------------------------------------------------------------- reads
     def engine(self, serial: str) -> dict[str, Any] | None:
@@ -249,7 +254,8 @@ class Registry:
         FROM engines e
         ORDER BY e.flights_to_wash IS NULL, e.flights_to_wash, e.serial
         """
-        rows = [dict(zip(STATUS_COLUMNS, r)) for r in self.conn.execute(sql)]
+        with self.snapshot():
+            rows = [dict(zip(STATUS_COLUMNS, r)) for r in self.conn.execute(sql)]
         for r in rows:
             for k in ('eta_hpc', 'delta_eta', 'flights_to_wash', 'flights_to_wash_p5',
                       'flights_to_wash_p95'):
