@@ -14,14 +14,13 @@ from numpy.testing import assert_allclose
 
 from hpcfoul_ros.core import HpcFoulError, HpcFoulingModel
 from hpcfoul_ros.core.chain.dose import KG_TO_MG, dose_rate_kg_s, flight_dose, integrate_held
-from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
+from hpcfoul_ros.core.chain.engine_flow import DeckMassFlow, SurrogateMassFlow
 from hpcfoul_ros.core.chain.environment import SEASONS, default_environments
 from hpcfoul_ros.core.chain.flight_profile import PHASES, default_flight_profile
 from hpcfoul_ros.core.chain.parameters import default_engine
 from hpcfoul_ros.core.drivers.scenarios import cycles_to_threshold
 from hpcfoul_ros.core.streaming.tracker import (
     EngineTracker,
-    ScalarDoseRate,
     TrackerConfig,
     validate_node_settings,
     validate_tracker_config,
@@ -117,24 +116,65 @@ def test_default_mach_used_without_mach_topic():
                     sum(want.values()) * KG_TO_MG, rtol=1e-12)
 
 
-@settings(max_examples=300, deadline=None)
-@given(alt=st.floats(-500.0, 15000.0), mach=st.floats(0.0, 1.5), n1=st.floats(0.0, 150.0),
-       season=st.sampled_from(SEASONS), airport=st.sampled_from(['RAK', 'PEK', 'LPA', 'BCN']))
-def test_scalar_rate_equals_vectorised(alt, mach, n1, season, airport):
-    # The pure-math fast path must equal core.dose.dose_rate_kg_s to 1e-12 (issue 3 brief).
-    env = ENVS[airport]
-    want = float(dose_rate_kg_s(ENGINE, FLOW, env, season, alt, mach, n1))
-    got = ScalarDoseRate(ENGINE, FLOW)(env, season, alt, mach, n1)
-    assert got == pytest.approx(want, rel=1e-12, abs=0.0)
+class ScaledSurrogate(SurrogateMassFlow):
+    """A subclass: it must take the same (one) Layer 1 path as the surrogate."""
+
+    def total_flow_kg_s(self, altitude_m, mach, n1_pct):
+        return 1.25 * super().total_flow_kg_s(altitude_m, mach, n1_pct)
 
 
-def test_scalar_rate_at_profile_knots_and_top():
-    env = ENVS['RAK']
-    rate = ScalarDoseRate(ENGINE, FLOW)
-    for h in list(env.heights_m) + [env.top_m + 1e-9, 0.0, -1.0, 11000.0, 11000.1]:
-        want = float(dose_rate_kg_s(ENGINE, FLOW, env, 'JJA', h, 0.5, 90.0))
-        assert rate(env, 'JJA', float(h), 0.5, 90.0) == pytest.approx(want, rel=1e-12, abs=0)
-    assert rate(env, 'JJA', env.top_m + 1.0, 0.5, 90.0) == 0.0  # no dust above the top
+@pytest.mark.parametrize('flow_kind', ['surrogate', 'subclass', 'deck'])
+def test_any_mass_flow_model_takes_the_vectorised_path(flow_kind, tmp_path):
+    # Issue 10 item 2 / DESIGN.md s.7: one Layer 1 for every mass-flow model. The tracker's
+    # dose of the shipped profile equals the vectorised Eq. (dose) integrated by
+    # core.dose.integrate_held with the same model (no scalar copy for the surrogate).
+    if flow_kind == 'surrogate':
+        flow = FLOW
+    elif flow_kind == 'subclass':
+        flow = ScaledSurrogate(ENGINE.mass_flow)
+    else:
+        alt, mach, n1 = np.linspace(0, 12000, 7), np.linspace(0, 0.9, 4), np.linspace(0, 110, 6)
+        lines = ['altitude_m,mach,n1_pct,total_flow_kg_s']
+        for a in alt:
+            for m in mach:
+                for n in n1:
+                    lines.append(f'{a},{m},{n},{float(FLOW.total_flow_kg_s(a, m, n)) * 0.9}')
+        deck = tmp_path / 'deck.csv'
+        deck.write_text('\n'.join(lines) + '\n')
+        flow = DeckMassFlow(deck)
+    s, stream = profile_stream()
+    tr = EngineTracker(ENGINE, ENVS, PROFILE, flow, TrackerConfig(season='JJA'))
+    feed(tr, stream)
+    rate = dose_rate_kg_s(ENGINE, flow, ENVS['RAK'], 'JJA', s.altitude_m, s.mach, s.n1_pct)
+    want = integrate_held(s.time_s, rate, s.phase)
+    assert_allclose(tr.last_flight_dose_mg + tr.flight_dose_mg,
+                    sum(want.values()) * KG_TO_MG, rtol=1e-12)
+    assert_allclose(tr.phase_dose_mg['taxi_in'], want['taxi_in'] * KG_TO_MG, rtol=1e-12)
+    if flow_kind == 'subclass':
+        base = flight_dose(ENGINE, ENVS['RAK'], 'JJA', PROFILE, flow=FLOW).dose_mg
+        assert_allclose(tr.last_flight_dose_mg + tr.flight_dose_mg, 1.25 * base, rtol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(cuts=st.lists(st.integers(0, 4000), max_size=12), reads=st.booleans())
+def test_flush_points_never_change_a_bit(cuts, reads):
+    # The buffer is flushed at touchdown, checkpoint, reads and when full (DESIGN.md s.7);
+    # increments are added in stream order, so results are identical wherever it is cut.
+    _, stream = profile_stream()
+    stream = stream + profile_stream(start_ns=T0 + int(PROFILE.duration_s(ENVS['RAK'])) * 10**9
+                                     )[1]
+    whole = tracker(season='JJA')
+    feed(whole, stream)
+    cut = tracker(season='JJA')
+    marks = set(cuts)
+    for i, x in enumerate(stream):
+        cut.submit(*x)
+        if i in marks:
+            if reads:
+                cut.phase_dose_mg  # noqa: B018 - a read flushes
+            else:
+                cut.to_dict()
+    assert cut.to_dict() == whole.to_dict()
 
 
 def test_gap_is_counted_and_not_integrated():
@@ -143,7 +183,7 @@ def test_gap_is_counted_and_not_integrated():
         tr.submit(topic, T0, v)
     tr.submit('n1', T0 + 5 * 10**9, 30.0)
     one = tr.flight_dose_mg
-    rate = ScalarDoseRate(ENGINE, FLOW)(ENVS['RAK'], 'JJA', 0.0, 0.0, 30.0)
+    rate = float(dose_rate_kg_s(ENGINE, FLOW, ENVS['RAK'], 'JJA', 0.0, 0.0, 30.0))
     assert_allclose(one, rate * 5.0 * KG_TO_MG, rtol=1e-14)
     tr.submit('n1', T0 + 16 * 10**9, 30.0)  # 11 s > 10 s: skipped
     assert tr.gaps == 1 and tr.flight_dose_mg == one

@@ -31,8 +31,9 @@ SEA_LEVEL_PRESSURE = 101325.0  # [Pa]
 SEA_LEVEL_DENSITY = SEA_LEVEL_PRESSURE / (R_AIR * SEA_LEVEL_TEMPERATURE)  # [kg/m^3]
 LAPSE_RATE = 0.0065  # troposphere lapse rate [K/m]
 TROPOPAUSE_M = 11000.0  # [m]
-_T11 = SEA_LEVEL_TEMPERATURE - LAPSE_RATE * TROPOPAUSE_M
-_P11 = SEA_LEVEL_PRESSURE * (_T11 / SEA_LEVEL_TEMPERATURE) ** (G0 / (R_AIR * LAPSE_RATE))
+_T11 = SEA_LEVEL_TEMPERATURE - LAPSE_RATE * TROPOPAUSE_M  # [K]
+_TROPO_EXPONENT = G0 / (R_AIR * LAPSE_RATE)  # g0 / (R L) [-]
+_P11 = SEA_LEVEL_PRESSURE * (_T11 / SEA_LEVEL_TEMPERATURE) ** _TROPO_EXPONENT
 
 
 def isa_temperature(altitude_m: ArrayLike) -> np.ndarray:
@@ -42,12 +43,18 @@ def isa_temperature(altitude_m: ArrayLike) -> np.ndarray:
 
 
 def isa_pressure(altitude_m: ArrayLike) -> np.ndarray:
-    """Static pressure [Pa] at geopotential altitude ``altitude_m`` [m] (valid to 20 km)."""
+    """Static pressure [Pa] at geopotential altitude ``altitude_m`` [m] (valid to 20 km).
+
+    The stratospheric branch (exponential decay above the tropopause) is evaluated only
+    where it applies.
+    """
     h = np.asarray(altitude_m, dtype=float)
-    tropo = SEA_LEVEL_PRESSURE * (isa_temperature(np.minimum(h, TROPOPAUSE_M))
-                                  / SEA_LEVEL_TEMPERATURE) ** (G0 / (R_AIR * LAPSE_RATE))
-    strato = _P11 * np.exp(-G0 * (h - TROPOPAUSE_M) / (R_AIR * _T11))
-    return np.where(h < TROPOPAUSE_M, tropo, strato)
+    t = SEA_LEVEL_TEMPERATURE - LAPSE_RATE * np.minimum(h, TROPOPAUSE_M)
+    p = SEA_LEVEL_PRESSURE * (t / SEA_LEVEL_TEMPERATURE) ** _TROPO_EXPONENT
+    strato = h >= TROPOPAUSE_M
+    if strato.any():
+        p = np.where(strato, _P11 * np.exp(-G0 * (h - TROPOPAUSE_M) / (R_AIR * _T11)), p)
+    return p
 
 
 def isa_density(altitude_m: ArrayLike) -> np.ndarray:

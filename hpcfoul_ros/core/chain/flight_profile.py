@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..configio import ConfigReader, load_yaml, package_config_dir
 from ..errors import HpcFoulError, check_choice, check_range
@@ -78,19 +79,24 @@ class FlightProfile:
     def duration_s(self, airport: AirportEnvironment) -> float:
         return float(sum(s.duration_s(airport) for s in self.segments))
 
-    def default_mach(self, phase: str, altitude_m: float) -> float:
-        """Mach for a phase at an altitude when no mach signal is given.
+    def default_mach(self, phase: str, altitude_m: ArrayLike) -> float | np.ndarray:
+        """Mach [-] for a phase at an altitude [m] when no mach signal is given.
 
         Read off the phase's ramp (altitude is monotone inside each airborne phase);
-        0 on the ground, ``cruise_mach`` in cruise.
+        0 on the ground, ``cruise_mach`` in cruise. A float for a scalar altitude, an
+        array of the same shape for an array.
         """
+        h = np.asarray(altitude_m, dtype=float)
         if phase in GROUND_PHASES:
-            return 0.0
-        for seg in self.segments:
-            if seg.name == phase and seg.time_s is not None:
-                order = np.argsort(seg.altitude_m)
-                return float(np.interp(altitude_m, seg.altitude_m[order], seg.mach[order]))
-        return self.cruise_mach
+            out = np.zeros_like(h)
+        else:
+            out = np.full_like(h, self.cruise_mach)
+            for seg in self.segments:
+                if seg.name == phase and seg.time_s is not None:
+                    order = np.argsort(seg.altitude_m)
+                    out = np.interp(h, seg.altitude_m[order], seg.mach[order])
+                    break
+        return float(out) if out.ndim == 0 else out
 
     def sample(self, airport: AirportEnvironment, period_s: float = 1.0) -> ProfileSamples:
         """Sample the whole flight every ``period_s`` [s], plus each phase start and the end.

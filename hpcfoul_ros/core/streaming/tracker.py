@@ -13,6 +13,14 @@ credited to the phase held at its start. An interval longer than
 ``max_sample_gap_s`` is not integrated and is counted in ``gaps``. Nothing is
 integrated until phase, altitude and N1 have all been received.
 
+Intervals are buffered (their held values and duration) and evaluated in batches by
+the one vectorised dose-rate function through
+:class:`~hpcfoul_ros.core.streaming.held_dose.HeldDoseIntegrator`; the buffer is flushed at
+touchdown, at :meth:`EngineTracker.to_dict` (checkpoint), whenever ``flight_dose_mg`` or
+``phase_dose_mg`` is read, and every :data:`MAX_PENDING_INTERVALS` intervals. Any
+mass-flow model takes this path. Increments are added in stream order, so flush
+points never change the result.
+
 Touchdown rule (DESIGN.md s.5): the first ground phase after an airborne stint
 that lasted at least ``min_airborne_s`` ends the flight; its accumulated dose is
 applied to the deposition state as one cycle. A bounced landing (a short ground
@@ -22,27 +30,26 @@ after the touchdown sample (taxi-in) belongs to the next cycle; no dose is dropp
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
 
-from ..chain.dose import KG_TO_MG, dose_rate_kg_s, flight_dose
+from ..chain.dose import flight_dose
 from ..chain.engine_flow import MassFlowModel, SurrogateMassFlow
-from ..chain.environment import SEASONS, AirportEnvironment, EnvironmentSet, season_from_stamp_ns
+from ..chain.environment import SEASONS, EnvironmentSet, season_from_stamp_ns
 from ..chain.flight_profile import AIRBORNE_PHASES, PHASES, FlightProfile
 from ..chain.parameters import EngineParameters
 from ..drivers.model import EngineState, FlightResult, HpcFoulingModel
 from ..drivers.scenarios import cycles_to_threshold
 from ..errors import HpcFoulError, check_choice, check_range
+from .held_dose import PHASE_INDEX, HeldDoseIntegrator, accumulate_mg, add_phase_doses
 
 __all__ = [
     'INPUT_LIMITS',
     'TOPICS',
     'EngineTracker',
-    'ScalarDoseRate',
     'TrackerConfig',
     'validate_node_settings',
     'validate_tracker_config',
@@ -56,6 +63,8 @@ INPUT_LIMITS: dict[str, tuple[float, float]] = {
     'mach': (0.0, 1.5),
 }
 TRACKER_STATE_VERSION = 1
+#: Buffered intervals that force a flush (bounds the buffer's memory).
+MAX_PENDING_INTERVALS = 8192
 _NS_PER_DAY = 86_400 * 10**9
 _PHASE_SET = frozenset(PHASES)
 _SEASON_AUTO = 'auto'
@@ -146,87 +155,6 @@ def validate_node_settings(values: dict[str, Any]) -> None:
             raise HpcFoulError(f'{name}: expected a non-empty string, got {values[name]!r}')
 
 
-class ScalarDoseRate:
-    """Dose rate of Eq. (dose) for one sample in pure ``math`` (a few microseconds).
-
-    Reproduces :func:`hpcfoul_ros.core.chain.dose.dose_rate_kg_s` for the surrogate mass
-    flow (ISA density, fan-face total conditions, corrected-flow power law, linear
-    concentration profile, zero above the profile top) to ~1e-15 relative; any other
-    mass-flow model falls back to the vectorised function.
-    """
-
-    def __init__(self, engine: EngineParameters, flow: MassFlowModel) -> None:
-        from ..chain import atmosphere as atm
-
-        self.engine = engine
-        self.flow = flow
-        tr = engine.transmission
-        self._factor = tr.fan_transmission * tr.lpc_transmission / (1.0 + tr.bypass_ratio)
-        self.fast = type(flow) is SurrogateMassFlow
-        if self.fast:
-            p = flow.params
-            self._w_ref = p.reference_total_flow_kg_s
-            self._n1_ref = p.reference_n1_pct
-            self._k = p.speed_exponent
-        self._t0 = atm.SEA_LEVEL_TEMPERATURE
-        self._p0 = atm.SEA_LEVEL_PRESSURE
-        self._r = atm.R_AIR
-        self._lapse = atm.LAPSE_RATE
-        self._h11 = atm.TROPOPAUSE_M
-        self._t11 = atm._T11
-        self._p11 = atm._P11
-        self._g0 = atm.G0
-        self._gexp = atm.G0 / (atm.R_AIR * atm.LAPSE_RATE)
-        self._half_gm1 = 0.5 * (atm.GAMMA_AIR - 1.0)
-        self._pexp = atm.GAMMA_AIR / (atm.GAMMA_AIR - 1.0)
-        self._profiles: dict[tuple[str, str], tuple[list[float], list[float], float]] = {}
-
-    def _profile(self, airport: AirportEnvironment, season: str,
-                 ) -> tuple[list[float], list[float], float]:
-        key = (airport.code, season)
-        prof = self._profiles.get(key)
-        if prof is None:
-            row = airport.concentration_kg_m3[SEASONS.index(season)]
-            prof = ([float(h) for h in airport.heights_m], [float(c) for c in row],
-                    airport.top_m)
-            self._profiles[key] = prof
-        return prof
-
-    def concentration(self, airport: AirportEnvironment, season: str, height_m: float) -> float:
-        """C_p(a, s, z) [kg/m^3], as :meth:`AirportEnvironment.concentration` (np.interp)."""
-        xs, ys, top = self._profile(airport, season)
-        if height_m > top:
-            return 0.0
-        if height_m <= xs[0]:
-            return ys[0]
-        if height_m >= xs[-1]:
-            return ys[-1]
-        j = bisect.bisect_right(xs, height_m) - 1
-        slope = (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j])
-        return slope * (height_m - xs[j]) + ys[j]
-
-    def __call__(self, airport: AirportEnvironment, season: str, altitude_m: float,
-                 mach: float, n1_pct: float) -> float:
-        """Dose rate [kg/s] at one flight condition."""
-        if not self.fast:
-            return float(dose_rate_kg_s(self.engine, self.flow, airport, season, altitude_m,
-                                        mach, n1_pct))
-        h = altitude_m
-        if h < self._h11:
-            t = self._t0 - self._lapse * h
-            p = self._p0 * (t / self._t0) ** self._gexp
-        else:
-            t = self._t11
-            p = self._p11 * math.exp(-self._g0 * (h - self._h11) / (self._r * self._t11))
-        ratio = 1.0 + self._half_gm1 * mach * mach
-        sqrt_theta = math.sqrt(t * ratio / self._t0)
-        delta = p * ratio ** self._pexp / self._p0
-        n1c = max(n1_pct, 0.0) / sqrt_theta
-        total = self._w_ref * (n1c / self._n1_ref) ** self._k * delta / sqrt_theta
-        rho = p / (self._r * t)
-        return self._factor * total / rho * self.concentration(airport, season, h)
-
-
 def _check_stamp(stamp_ns: Any) -> int:
     if (isinstance(stamp_ns, bool) or not isinstance(stamp_ns, (int, np.integer))
             or stamp_ns < 0):
@@ -275,7 +203,7 @@ class EngineTracker:
         self.profile = profile
         self.flow = flow or SurrogateMassFlow(engine.mass_flow)
         self.config = validate_tracker_config(config, environments.codes())
-        self._rate_fn = ScalarDoseRate(engine, self.flow)
+        self.layer1 = HeldDoseIntegrator(engine, environments, profile, self.flow)
         self.model = HpcFoulingModel(engine)
         self._return_dose_cache: dict[tuple[str, str], float] = {}
         self._ctt_cache: tuple[Any, float] | None = None
@@ -296,13 +224,14 @@ class EngineTracker:
         self.airport_topic: str | None = None
         self.last_stamp_ns: int | None = None
         self.airborne_since_ns: int | None = None
-        self.flight_dose_mg = 0.0
-        self.phase_dose_mg: dict[str, float] = dict.fromkeys(PHASES, 0.0)
+        self._flight_dose_mg = 0.0
+        self._phase_dose_mg: dict[str, float] = dict.fromkeys(PHASES, 0.0)
+        self._pending: list[tuple[tuple[float, ...], float]] = []
         self.last_flight_dose_mg = 0.0
         self.flights: list[dict[str, Any]] = []
         self._season_day: int | None = None
         self._season_auto: str | None = None
-        self._rate_kg_s: float | None = None
+        self._held_key: tuple[float, ...] | None = None
 
     @property
     def airport(self) -> str:
@@ -322,12 +251,14 @@ class EngineTracker:
 
     def set_config(self, config: TrackerConfig) -> None:
         """Replace the settings (validated); held values and dose are kept."""
+        self.flush()
         self.config = validate_tracker_config(config, self.environments.codes())
-        self._rate_kg_s = None
+        self._held_key = None
         self._ctt_cache = None
 
     def to_dict(self) -> dict[str, Any]:
         """Complete state as JSON-ready plain data, in-flight integrator included."""
+        self.flush()
         return {
             'version': TRACKER_STATE_VERSION,
             'engine_state': self.model.state.to_dict(),
@@ -404,8 +335,9 @@ class EngineTracker:
         self.airport_topic = apt
         self.last_stamp_ns = last
         self.airborne_since_ns = since
-        self.flight_dose_mg = fd
-        self.phase_dose_mg = pdose
+        self._pending = []
+        self._flight_dose_mg = fd
+        self._phase_dose_mg = pdose
         self.last_flight_dose_mg = lfd
         self.flights = [dict(f) for f in flights]
         self.rejected_samples = counters['rejected_samples']
@@ -414,7 +346,7 @@ class EngineTracker:
         self.last_rejection = rej if isinstance(rej, str) else None
         if last is not None:
             self._update_season(last)
-        self._rate_kg_s = None
+        self._held_key = None
 
     # ---------------------------------------------------------------- samples
     def reject(self, reason: str) -> None:
@@ -431,24 +363,64 @@ class EngineTracker:
             self._season_day = day
             if season != self._season_auto:
                 self._season_auto = season
-                self._rate_kg_s = None
+                self._held_key = None
+
+    @property
+    def flight_dose_mg(self) -> float:
+        """Dose accumulated since the last touchdown [mg] (flushes the buffer)."""
+        if self._pending:
+            self.flush()
+        return self._flight_dose_mg
+
+    @property
+    def phase_dose_mg(self) -> dict[str, float]:
+        """The same per phase [mg], every phase of :data:`PHASES` (flushes the buffer)."""
+        if self._pending:
+            self.flush()
+        return self._phase_dose_mg
+
+    def _make_held_key(self) -> tuple[float, ...] | None:
+        """(airport, season, phase indices, altitude, Mach or NaN, N1) of the held values."""
+        if self.phase is None or self.altitude_m is None or self.n1_pct is None:
+            return None
+        season = self.season
+        if season is None:
+            return None
+        mach = math.nan if self.mach is None else self.mach
+        key = (self.layer1.airport_index[self.airport], SEASONS.index(season),
+               PHASE_INDEX[self.phase], self.altitude_m, mach, self.n1_pct)
+        self._held_key = key
+        return key
+
+    def flush(self) -> None:
+        """Integrate the buffered intervals into the flight and phase doses (Eq. (dose)).
+
+        One call of the vectorised dose-rate function per batch
+        (:meth:`HeldDoseIntegrator.interval_doses_mg`); increments are added in stream
+        order, so the result does not depend on when this is called.
+        """
+        rows = self._pending
+        if not rows:
+            return
+        self._pending = []
+        keys = np.array([r[0] for r in rows])
+        dt_s = np.array([r[1] for r in rows])
+        phase_idx = keys[:, 2].astype(np.intp)
+        inc = self.layer1.interval_doses_mg(keys[:, 0].astype(np.intp),
+                                            keys[:, 1].astype(np.intp), phase_idx,
+                                            keys[:, 3], keys[:, 4], keys[:, 5], dt_s)
+        self._flight_dose_mg = accumulate_mg(self._flight_dose_mg, inc)
+        add_phase_doses(self._phase_dose_mg, phase_idx, inc)
 
     def rate_kg_s(self) -> float | None:
         """Dose rate of the held values [kg/s]; None until phase, altitude and N1 are held."""
-        rate = self._rate_kg_s
-        if rate is None:
-            if self.phase is None or self.altitude_m is None or self.n1_pct is None:
-                return None
-            season = self.season
-            if season is None:
-                return None
-            mach = self.mach
-            if mach is None:
-                mach = self.profile.default_mach(self.phase, self.altitude_m)
-            env = self.environments.airports[self.airport]
-            rate = self._rate_fn(env, season, self.altitude_m, mach, self.n1_pct)
-            self._rate_kg_s = rate
-        return rate
+        key = self._held_key or self._make_held_key()
+        if key is None:
+            return None
+        k = np.array([key])
+        return float(self.layer1.rates_kg_s(k[:, 0].astype(np.intp), k[:, 1].astype(np.intp),
+                                            k[:, 2].astype(np.intp), k[:, 3], k[:, 4],
+                                            k[:, 5])[0])
 
     def submit(self, topic: str, stamp_ns: int, value: Any) -> FlightResult | None:
         """Feed one sample; return the :class:`FlightResult` if it is a touchdown.
@@ -523,13 +495,14 @@ class EngineTracker:
             if dt_s > self.config.max_sample_gap_s:
                 self.gaps += 1
             else:
-                rate = self._rate_kg_s
-                if rate is None:
-                    rate = self.rate_kg_s()
-                if rate is not None:
-                    inc = rate * dt_s * KG_TO_MG
-                    self.flight_dose_mg += inc
-                    self.phase_dose_mg[self.phase] += inc
+                key = self._held_key
+                if key is None:
+                    key = self._make_held_key()
+                if key is not None:
+                    pending = self._pending
+                    pending.append((key, dt_s))
+                    if len(pending) >= MAX_PENDING_INTERVALS:
+                        self.flush()
         self.last_stamp_ns = stamp_ns
         if self._season_day != stamp_ns // _NS_PER_DAY:
             self._update_season(stamp_ns)
@@ -539,18 +512,18 @@ class EngineTracker:
         if topic == 'altitude':
             if value != self.altitude_m:
                 self.altitude_m = value
-                self._rate_kg_s = None
+                self._held_key = None
         elif topic == 'n1':
             if value != self.n1_pct:
                 self.n1_pct = value
-                self._rate_kg_s = None
+                self._held_key = None
         elif topic == 'mach':
             if value != self.mach:
                 self.mach = value
-                self._rate_kg_s = None
+                self._held_key = None
         elif value != self.airport_topic:
             self.airport_topic = value
-            self._rate_kg_s = None
+            self._held_key = None
         return None
 
     def _phase_sample(self, stamp_ns: int, phase: str) -> FlightResult | None:
@@ -558,7 +531,7 @@ class EngineTracker:
         if phase == previous:
             return None
         self.phase = phase
-        self._rate_kg_s = None
+        self._held_key = None
         if phase in AIRBORNE_PHASES:
             if self.airborne_since_ns is None:
                 self.airborne_since_ns = stamp_ns
@@ -572,11 +545,12 @@ class EngineTracker:
         return self._touchdown(stamp_ns)
 
     def _touchdown(self, stamp_ns: int) -> FlightResult:
-        dose = self.flight_dose_mg
+        self.flush()
+        dose = self._flight_dose_mg
         result = self.model.advance(dose)
         self.last_flight_dose_mg = dose
-        self.flight_dose_mg = 0.0
-        self.phase_dose_mg = dict.fromkeys(PHASES, 0.0)
+        self._flight_dose_mg = 0.0
+        self._phase_dose_mg = dict.fromkeys(PHASES, 0.0)
         self.flights.append({'cycle': result.cycle, 'dose_mg': dose, 'touchdown_ns': stamp_ns,
                              'airport': self.airport, 'season': self.season})
         self._ctt_cache = None
