@@ -26,77 +26,12 @@ import argparse
 import importlib
 import sys
 import time
-from collections.abc import Iterator, Sequence
-from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
-from .bag_io import _channels_from_chunks, _McapFile, _resolve
-from .core.errors import HpcFoulError
+from .bag import BagError, bag_topic_types, iter_raw_messages
 
 __all__ = ['bag_topic_types', 'iter_raw_messages', 'main']
-
-
-def bag_topic_types(path: str | Path) -> dict[str, str]:
-    """Topic -> message type of every topic in a bag (structure checked)."""
-    bag = _resolve(path)
-    if not bag.fast:
-        from rosbags.rosbag2 import Reader
-
-        with Reader(bag.root) as reader:
-            return {c.topic: c.msgtype for c in reader.connections}
-    out: dict[str, str] = {}
-    for f in bag.files:
-        mf = _McapFile(f)
-        if not mf.channels:
-            _channels_from_chunks(mf)
-        for topic, msgtype, _enc in mf.topic_types().values():
-            out.setdefault(topic, msgtype)
-    return out
-
-
-def iter_raw_messages(path: str | Path, topics: Sequence[str] | None = None,
-                      ) -> Iterator[tuple[str, str, int, bytes]]:
-    """``(topic, msgtype, log_time_ns, cdr_bytes)`` of a bag in log-time order.
-
-    The MCAP structure is checked first (truncated/corrupt files raise
-    :class:`HpcFoulError`); decoding is left to the subscriber.
-    """
-    bag = _resolve(path)
-    wanted = None if topics is None else {t.lstrip('/') for t in topics}
-    if not bag.fast:
-        from rosbags.rosbag2 import Reader
-
-        reader = Reader(bag.root)
-        reader.open()
-
-        def gen_rosbags() -> Iterator[tuple[str, str, int, bytes]]:
-            try:
-                conns = [c for c in reader.connections
-                         if wanted is None or c.topic.lstrip('/') in wanted]
-                for conn, t, raw in reader.messages(connections=conns):
-                    yield conn.topic, conn.msgtype, t, bytes(raw)
-            finally:
-                reader.close()
-        return gen_rosbags()
-    for f in bag.files:
-        _McapFile(f)  # structure check before anything is published
-    from mcap.reader import make_reader
-
-    def gen() -> Iterator[tuple[str, str, int, bytes]]:
-        for f in bag.files:
-            with f.open('rb') as fh:
-                reader = make_reader(fh)
-                try:
-                    for schema, channel, message in reader.iter_messages(log_time_order=True):
-                        if wanted is not None and channel.topic.lstrip('/') not in wanted:
-                            continue
-                        yield (channel.topic, schema.name if schema else '', message.log_time,
-                               message.data)
-                except HpcFoulError:
-                    raise
-                except Exception as err:  # noqa: BLE001 - mcap raises several types
-                    raise HpcFoulError(f'bag {f}: cannot read ({err})') from err
-    return gen()
 
 
 def _msg_class(msgtype: str) -> Any:
@@ -140,7 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         types = bag_topic_types(args.bag)
         messages = iter_raw_messages(args.bag, args.topics)
-    except HpcFoulError as err:
+    except (BagError, OSError) as err:
         print(f'bag_player: error: {err}', file=sys.stderr)
         return 2
     rclpy.init(args=argv)
@@ -204,7 +139,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 count += 1
         time.sleep(0.5)  # let the last messages go out
         node.get_logger().info(f'played {count} messages from {args.bag}')
-    except HpcFoulError as err:
+    except (BagError, OSError) as err:
         print(f'bag_player: error: {err}', file=sys.stderr)
         status = 2
     except (KeyboardInterrupt, ExternalShutdownException):

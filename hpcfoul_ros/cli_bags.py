@@ -2,7 +2,7 @@
 
 ``make-bag`` writes synthetic flights (:mod:`hpcfoul_ros.core.data.flight_synthesis`) to a
 rosbag2 bag; ``replay`` is the offline twin of the node's bag replay: the bag's
-samples (:func:`hpcfoul_ros.bag_io.iter_bag_samples`) go through the same
+samples (:func:`hpcfoul_ros.bag.iter_bag_samples`) go through the same
 :class:`~hpcfoul_ros.core.streaming.tracker.EngineTracker` as the live node, without a ROS
 graph, and the final state is printed with the keys of DESIGN.md s.5.
 """
@@ -15,7 +15,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from .bag_io import (
+from .bag import (
     DEFAULT_TOPIC_MAP,
     FlightBagWriter,
     bag_identity,
@@ -153,14 +153,14 @@ def replay_bag(bag: str | Path, ctx: Any, config: Any, topic_map: dict[str, str]
     """Feed a bag through a new :class:`EngineTracker`; return the tracker.
 
     When resuming (``state`` given) the samples already applied are skipped by the
-    rule of :class:`hpcfoul_ros.bag_io.ReplayCursor` (the same bag as the state's
+    rule of :class:`hpcfoul_ros.bag.ReplayCursor` (the same bag as the state's
     ``replay`` record: by count; otherwise: those stamped at or before the state's
     last sample), so an interrupted replay continues where it stopped and an absorbed
     bag adds nothing. Their number is left in ``tracker.skipped_samples`` and the
     final ``replay`` record in ``tracker.replay_record``. ``checkpoint(tracker,
     record)``, if given, is called after every touchdown (the node's rule).
     """
-    from .bag_io import ReplayCursor
+    from .bag import ReplayCursor
     from .core.streaming.tracker import EngineTracker
 
     samples = iter_bag_samples(bag, topic_map)  # whole bag checked before the first sample

@@ -269,7 +269,7 @@ class FoulingNode(Node):
         self._last_reject_mono: float | None = None
         self._recorder = None
         if p['record_output']:
-            from hpcfoul_ros.bag_io import OutputRecorder
+            from hpcfoul_ros.bag import OutputRecorder
 
             self._recorder = OutputRecorder(p['record_output'])
 
@@ -475,7 +475,7 @@ class FoulingNode(Node):
 
         Crash-safe and idempotent (docs/reliability.md): the state file is checkpointed
         at every touchdown together with the replay position (bag identity digest and
-        samples consumed, :class:`hpcfoul_ros.bag_io.ReplayCursor`), in one atomic write.
+        samples consumed, :class:`hpcfoul_ros.bag.ReplayCursor`), in one atomic write.
         A restart with the same state file and bag skips what was applied already, so a
         replay killed at any point and run again ends in the state of one uninterrupted
         replay, and replaying an absorbed bag (fully or in part) adds only what is new.
@@ -486,7 +486,7 @@ class FoulingNode(Node):
             Unreadable bag (checked in full before the first sample, so the state file
             is then left untouched) or the final save failed.
         """
-        from hpcfoul_ros.bag_io import ReplayCursor, bag_identity, check_bag, iter_bag_samples
+        from hpcfoul_ros.bag import ReplayCursor, bag_identity, check_bag, iter_bag_samples
 
         topics = self.topic_map()
         check_bag(self.bag, topics)  # whole bag first: no state change if corrupt

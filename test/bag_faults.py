@@ -5,7 +5,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from hpcfoul_ros.bag_io import FlightBagWriter, _McapFile, iter_bag_samples
+from hpcfoul_ros.bag import FlightBagWriter, McapFile, iter_bag_samples
 
 DAMAGES = ('truncate', 'corrupt', 'missing_topic', 'wrong_type', 'unknown_storage', 'missing')
 
@@ -40,7 +40,7 @@ def damaged_copy(bag: Path, bad: Path, damage: str) -> Path:
         mcap.write_bytes(bytes(data[:len(data) // 2]))
     elif damage == 'corrupt':
         # In the last chunk: after touchdowns a replaying node would have checkpointed.
-        segments = _McapFile(mcap).segments
+        segments = McapFile(mcap).segments
         assert len(segments) >= 2
         at = segments[-1].offset + segments[-1].length // 2
         data[at:at + 256] = bytes((i * 97 + 13) % 256 for i in range(256))

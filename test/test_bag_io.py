@@ -18,7 +18,9 @@ from rosbags.typesys import Stores, get_typestore
 sys.path.insert(0, str(Path(__file__).parent))
 from domains import ros_domain  # noqa: E402
 
-from hpcfoul_ros.bag_io import (  # noqa: E402
+from hpcfoul_ros.bag import (  # noqa: E402
+    BagError,
+    BagOSError,
     OutputRecorder,
     bag_identity,
     bag_topics,
@@ -231,8 +233,39 @@ def test_mcap_ros2_writer_compressed_chunks(tmp_path, compression):
 
 # -------------------------------------------------------------------- errors
 def test_missing_path(tmp_path):
-    with pytest.raises(HpcFoulError, match='no such file'):
+    with pytest.raises(BagError, match='no such file'):
         iter_bag_samples(tmp_path / 'nope')
+
+
+def test_os_failures_stay_os_errors(tmp_path, flight_bag):
+    # DESIGN.md s.7: an operating-system failure is an OSError (errno, filename kept),
+    # raised from the original one; it is still caught as HpcFoulError (CLI exit 2).
+    import errno
+    with pytest.raises(OSError) as exc:
+        iter_bag_samples(tmp_path / 'nope')
+    err = exc.value
+    assert isinstance(err, BagOSError) and isinstance(err, HpcFoulError)
+    assert err.errno == errno.ENOENT and err.filename == str(tmp_path / 'nope')
+    assert str(err) == f'bag {tmp_path / "nope"}: no such file or directory'
+    # A read that fails in the OS: the OSError is the __cause__.
+    src = next(flight_bag[0].glob('*.mcap'))
+    real_open = Path.open
+
+    def failing_open(self, *args, **kwargs):
+        if self.name == src.name:
+            raise OSError(errno.EIO, 'Input/output error', str(self))
+        return real_open(self, *args, **kwargs)
+    import unittest.mock
+    with unittest.mock.patch.object(Path, 'open', failing_open), \
+            pytest.raises(BagOSError, match='cannot read .Input/output error.') as exc:
+        iter_bag_samples(flight_bag[0])
+    assert exc.value.errno == errno.EIO and isinstance(exc.value.__cause__, OSError)
+    # A format problem is not an OSError.
+    bad = tmp_path / 'x.mcap'
+    bad.write_bytes(b'not a bag')
+    with pytest.raises(BagError) as exc:
+        iter_bag_samples(bad)
+    assert not isinstance(exc.value, OSError)
 
 
 def test_unknown_storage(tmp_path, flight_bag):
@@ -242,12 +275,12 @@ def test_unknown_storage(tmp_path, flight_bag):
     meta = path / 'metadata.yaml'
     meta.write_text(meta.read_text().replace('storage_identifier: mcap',
                                              'storage_identifier: hdf5'))
-    with pytest.raises(HpcFoulError, match=r"metadata.yaml: unknown storage_identifier 'hdf5'"):
+    with pytest.raises(BagError, match=r"metadata.yaml: unknown storage_identifier 'hdf5'"):
         iter_bag_samples(path)
 
 
 def test_directory_without_metadata(tmp_path):
-    with pytest.raises(HpcFoulError, match='not a rosbag2 directory'):
+    with pytest.raises(BagError, match='not a rosbag2 directory'):
         iter_bag_samples(tmp_path)
 
 
@@ -256,14 +289,14 @@ def test_truncated_mcap(tmp_path, flight_bag, fraction):
     src = next(flight_bag[0].glob('*.mcap')).read_bytes()
     path = tmp_path / 'cut.mcap'
     path.write_bytes(src[:int(len(src) * fraction)])
-    with pytest.raises(HpcFoulError, match=r'cut.mcap: truncated MCAP'):
+    with pytest.raises(BagError, match=r'cut.mcap: truncated MCAP'):
         iter_bag_samples(path)
 
 
 def test_not_mcap(tmp_path):
     path = tmp_path / 'x.mcap'
     path.write_bytes(b'hello world, not a bag at all')
-    with pytest.raises(HpcFoulError, match='not an MCAP file'):
+    with pytest.raises(BagError, match='not an MCAP file'):
         iter_bag_samples(path)
 
 
@@ -276,7 +309,7 @@ def test_corrupt_mcap(tmp_path, flight_bag, seed):
     src[at:at + 64] = bytes(rng.randrange(256) for _ in range(64))
     path = tmp_path / 'bad.mcap'
     path.write_bytes(bytes(src))
-    with pytest.raises(HpcFoulError, match=r'bad.mcap: corrupt'):
+    with pytest.raises(BagError, match=r'bad.mcap: corrupt'):
         for _ in iter_bag_samples(path):
             pass
 
@@ -284,12 +317,12 @@ def test_corrupt_mcap(tmp_path, flight_bag, seed):
 def test_check_bag_finds_deep_corruption_up_front(tmp_path):
     # check_bag walks every chunk, so a damaged chunk far into the file is reported
     # before a replay consumes (and a node checkpoints) anything.
-    from hpcfoul_ros.bag_io import _McapFile
+    from hpcfoul_ros.bag import McapFile
 
     streams = _streams(8)
     bag = write_flight_bag(streams, tmp_path / 'eight')
     mcap = next(bag.glob('*.mcap'))
-    segments = _McapFile(mcap).segments
+    segments = McapFile(mcap).segments
     assert len(segments) >= 3
     assert check_bag(bag)['messages'] == streams.message_count
     last = segments[-1]
@@ -299,11 +332,11 @@ def test_check_bag_finds_deep_corruption_up_front(tmp_path):
     path = tmp_path / 'deep.mcap'
     path.write_bytes(bytes(src))
     samples = iter_bag_samples(path, check=False)  # footer and topics intact
-    with pytest.raises(HpcFoulError, match=r'deep.mcap: corrupt'):
+    with pytest.raises(BagError, match=r'deep.mcap: corrupt'):
         check_bag(path)
-    with pytest.raises(HpcFoulError, match=r'deep.mcap: corrupt'):
+    with pytest.raises(BagError, match=r'deep.mcap: corrupt'):
         iter_bag_samples(path)  # default check=True: raised by the call itself
-    with pytest.raises(HpcFoulError, match=r'deep.mcap: corrupt'):
+    with pytest.raises(BagError, match=r'deep.mcap: corrupt'):
         for _ in samples:
             pass
 
@@ -314,7 +347,7 @@ def test_corrupt_record_length(tmp_path, flight_bag):
     src[9:17] = struct.pack('<Q', 2**40)
     path = tmp_path / 'len.mcap'
     path.write_bytes(bytes(src))
-    with pytest.raises(HpcFoulError, match='corrupt MCAP: record at byte 8'):
+    with pytest.raises(BagError, match='corrupt MCAP: record at byte 8'):
         iter_bag_samples(path)
 
 
@@ -322,7 +355,7 @@ def test_missing_required_topic(tmp_path):
     path = _raw_writer_bag(tmp_path / 'non1', {'flight_phase': 'std_msgs/msg/String',
                                                'altitude': 'std_msgs/msg/Float64'},
                            [('flight_phase', 1, 'taxi_out'), ('altitude', 1, 0.0)])
-    with pytest.raises(HpcFoulError, match=r'required topic\(s\) missing: n1 \(n1\)'):
+    with pytest.raises(BagError, match=r'required topic\(s\) missing: n1 \(n1\)'):
         iter_bag_samples(path)
 
 
@@ -332,7 +365,7 @@ def test_wrong_message_type(tmp_path):
                                                 'n1': 'std_msgs/msg/Float32'},
                            [('flight_phase', 1, 'taxi_out'), ('altitude', 1, '0'),
                             ('n1', 1, 30.0)])
-    with pytest.raises(HpcFoulError, match='topic altitude has type std_msgs/msg/String; '
+    with pytest.raises(BagError, match='topic altitude has type std_msgs/msg/String; '
                                            'altitude expects std_msgs/msg/Float64'):
         iter_bag_samples(path)
 
@@ -407,7 +440,7 @@ def test_output_recorder_readback(tmp_path, ros_env):
 
 def test_output_recorder_refuses_existing(tmp_path):
     (tmp_path / 'out').mkdir()
-    with pytest.raises(HpcFoulError, match='exists already'):
+    with pytest.raises(BagError, match='exists already'):
         OutputRecorder(tmp_path / 'out')
 
 
@@ -415,7 +448,7 @@ def test_reader_needs_no_ros():
     # Bag reading must work without ROS: the module does not import rclpy at load.
     import subprocess
     import sys
-    code = ('import sys, hpcfoul_ros.bag_io, hpcfoul_ros.cli_bags; '
+    code = ('import sys, hpcfoul_ros.bag, hpcfoul_ros.cli_bags; '
             'sys.exit(1 if "rclpy" in sys.modules else 0)')
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                ROS_DOMAIN_ID=str(ros_domain(22)))
@@ -441,7 +474,7 @@ def test_roundtrip_property_against_rosbags():
     from hypothesis import given, settings
     from hypothesis import strategies as st
 
-    from hpcfoul_ros.bag_io import FlightBagWriter
+    from hpcfoul_ros.bag import FlightBagWriter
 
     @settings(max_examples=25, deadline=None)
     @given(st.lists(_value_strategy(), min_size=1, max_size=60), st.integers(0, 2**40))

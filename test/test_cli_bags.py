@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hpcfoul_ros.bag_io import bag_topics, iter_bag_samples
+from hpcfoul_ros.bag import bag_topics, iter_bag_samples
 from hpcfoul_ros.cli import main
 from hpcfoul_ros.cli_bags import SAMPLE_BAGS
 from test.bag_faults import DAMAGES, EXPECTED_MESSAGE, damaged_copy
@@ -122,7 +122,7 @@ def test_single_mcap_replays_the_same(capsys, tmp_path, rak_bag):
 
 def test_replay_topic_name_options(capsys, tmp_path, rak_bag):
     # Same bag content under other topic names (ros2 bag record style), mapped by options.
-    from hpcfoul_ros.bag_io import FlightBagWriter
+    from hpcfoul_ros.bag import FlightBagWriter
     out = tmp_path / 'renamed'
     names = {'flight_phase': '/eng/phase', 'altitude': '/eng/alt_m', 'n1': '/eng/n1_pct',
              'mach': '/eng/mach', 'airport': '/eng/apt'}

@@ -194,7 +194,7 @@ def test_bag_player_unreadable_bag_exits_nonzero(tmp_path, rak_bag):
 
 def test_bag_player_raw_stream_is_the_bag(rak_bag):
     # The player's raw stream carries the same messages, in the same order, as the reader.
-    from hpcfoul_ros.bag_io import iter_bag_samples
+    from hpcfoul_ros.bag import iter_bag_samples
     from hpcfoul_ros.bag_player import bag_topic_types, iter_raw_messages
 
     assert bag_topic_types(rak_bag) == STD_TYPES

@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from .errors import HpcFoulError, check_range
+from .errors import ConfigError, ConfigOSError, check_range
 
 __all__ = ['ConfigReader', 'csv_number', 'load_yaml', 'package_config_dir', 'read_csv',
            'read_text']
@@ -30,59 +30,59 @@ def package_config_dir() -> Path:
     for cand in candidates:
         if (cand / 'engine_cfm56_7b.yaml').is_file():
             return cand
-    raise HpcFoulError('config directory: no engine_cfm56_7b.yaml found next to the package '
-                       'or under <prefix>/share/hpcfoul_ros/config')
+    raise ConfigError('config directory: no engine_cfm56_7b.yaml found next to the package '
+                      'or under <prefix>/share/hpcfoul_ros/config')
 
 
 def read_text(path: str | Path) -> str:
-    """A UTF-8 text file's content, or :class:`HpcFoulError` naming the file."""
+    """A UTF-8 text file's content, or :class:`ConfigError` naming the file."""
     p = Path(path)
     try:
         return p.read_text(encoding='utf-8')
     except OSError as err:
-        raise HpcFoulError(f'{p}: cannot read ({err.strerror or err})') from err
+        raise ConfigOSError.wrap(f'{p}: cannot read ({err.strerror or err})', err) from err
     except UnicodeDecodeError as err:
-        raise HpcFoulError(f'{p}: not UTF-8 text') from err
+        raise ConfigError(f'{p}: not UTF-8 text') from err
 
 
 def read_csv(path: str | Path, required: tuple[str, ...],
              ) -> list[tuple[int, dict[str, str]]]:
     """Rows of a CSV file with a header as ``(line number, record)``.
 
-    Raises :class:`HpcFoulError` naming the file when it cannot be read, is not text,
+    Raises :class:`ConfigError` naming the file when it cannot be read, is not text,
     lacks one of the ``required`` columns or has no data row.
     """
     p = Path(path)
     reader = csv.DictReader(io.StringIO(read_text(p), newline=''))
     missing = [c for c in required if c not in (reader.fieldnames or [])]
     if missing:
-        raise HpcFoulError(f'{p}: missing column(s) {", ".join(missing)}; expected header '
-                           f'{",".join(required)}')
+        raise ConfigError(f'{p}: missing column(s) {", ".join(missing)}; expected header '
+                          f'{",".join(required)}')
     rows = list(enumerate(reader, start=2))
     if not rows:
-        raise HpcFoulError(f'{p}: no data rows')
+        raise ConfigError(f'{p}: no data rows')
     return rows
 
 
 def csv_number(source: str, line: int, column: str, record: dict[str, str]) -> float:
-    """``record[column]`` as a float, else :class:`HpcFoulError` naming file, line, column."""
+    """``record[column]`` as a float, else :class:`ConfigError` naming file, line, column."""
     raw = (record.get(column) or '').strip()
     try:
         return float(raw)
     except ValueError as err:
-        raise HpcFoulError(f'{source}: line {line}: {column} {raw!r} is not a number') from err
+        raise ConfigError(f'{source}: line {line}: {column} {raw!r} is not a number') from err
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Load a YAML mapping, raising :class:`HpcFoulError` naming the file on any problem."""
+    """Load a YAML mapping, raising :class:`ConfigError` naming the file on any problem."""
     p = Path(path)
     text = read_text(p)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise HpcFoulError(f'{p}: malformed YAML ({str(err).splitlines()[0]})') from err
+        raise ConfigError(f'{p}: malformed YAML ({str(err).splitlines()[0]})') from err
     if not isinstance(data, dict):
-        raise HpcFoulError(f'{p}: expected a mapping at the top level')
+        raise ConfigError(f'{p}: expected a mapping at the top level')
     return data
 
 
@@ -91,7 +91,7 @@ class ConfigReader:
 
     def __init__(self, data: Any, source: str, prefix: str = '') -> None:
         if not isinstance(data, dict):
-            raise HpcFoulError(f'{source}: {prefix or "top level"}: expected a mapping')
+            raise ConfigError(f'{source}: {prefix or "top level"}: expected a mapping')
         self.data = data
         self.source = source
         self.prefix = prefix
@@ -107,7 +107,7 @@ class ConfigReader:
 
     def raw(self, key: str) -> Any:
         if key not in self.data:
-            raise HpcFoulError(f'{self._where(key)}: missing field')
+            raise ConfigError(f'{self._where(key)}: missing field')
         return self.data[key]
 
     def section(self, key: str) -> ConfigReader:
@@ -123,8 +123,8 @@ class ConfigReader:
     def integer(self, key: str, low: int, high: int) -> int:
         value = self.raw(key)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise HpcFoulError(f'{self._where(key)}: expected an integer in [{low}, {high}], '
-                               f'got {value!r}')
+            raise ConfigError(f'{self._where(key)}: expected an integer in [{low}, {high}], '
+                              f'got {value!r}')
         check_range(self._where(key), value, low, high)
         return int(value)
 
@@ -133,16 +133,16 @@ class ConfigReader:
             return default
         value = self.raw(key)
         if not isinstance(value, str) or not value:
-            raise HpcFoulError(f'{self._where(key)}: expected a non-empty string, got {value!r}')
+            raise ConfigError(f'{self._where(key)}: expected a non-empty string, got {value!r}')
         return value
 
     def numbers(self, key: str, length: int | None = None, low: float = -math.inf,
                 high: float = math.inf, *, low_inclusive: bool = True) -> tuple[float, ...]:
         value = self.raw(key)
         if not isinstance(value, list):
-            raise HpcFoulError(f'{self._where(key)}: expected a list of numbers')
+            raise ConfigError(f'{self._where(key)}: expected a list of numbers')
         if length is not None and len(value) != length:
-            raise HpcFoulError(f'{self._where(key)}: expected {length} entries, got {len(value)}')
+            raise ConfigError(f'{self._where(key)}: expected {length} entries, got {len(value)}')
         return tuple(
             check_range(f'{self._where(key)}[{i}]', v, low, high, low_inclusive=low_inclusive)
             for i, v in enumerate(value)
@@ -152,5 +152,5 @@ class ConfigReader:
         vals = self.numbers(key, length, low, high)
         for i, r in enumerate(self.raw(key)):
             if isinstance(r, bool) or not isinstance(r, int):
-                raise HpcFoulError(f'{self._where(key)}[{i}]: expected an integer, got {r!r}')
+                raise ConfigError(f'{self._where(key)}[{i}]: expected an integer, got {r!r}')
         return tuple(int(v) for v in vals)

@@ -27,7 +27,7 @@ import time
 
 import pytest
 
-from hpcfoul_ros.bag_io import FlightBagWriter, iter_bag_samples
+from hpcfoul_ros.bag import FlightBagWriter, iter_bag_samples
 from hpcfoul_ros.core.chain.dose import KG_TO_MG
 from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
 from hpcfoul_ros.core.chain.environment import default_environments

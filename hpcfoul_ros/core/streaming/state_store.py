@@ -14,7 +14,8 @@ Writes are atomic: the new content goes to a temporary file in the same
 directory, is fsync'ed and renamed over the old file, then the directory is
 fsync'ed; the file being replaced is first kept as ``<file>.bak``. A reader sees
 the old or the new file, never a torn one. Loading never modifies a file; an
-unreadable, corrupt or wrong-version file raises :class:`HpcFoulError`.
+unreadable, corrupt or wrong-version file raises ``StateFileError`` (``StateFileOSError``,
+also an :class:`OSError`, when the operating system failed).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import HpcFoulError
+from ..errors import StateFileError, StateFileOSError
 
 __all__ = ['STATE_FORMAT', 'STATE_VERSION', 'StoredState', 'load_state', 'reset_state',
            'save_state']
@@ -96,8 +97,10 @@ def save_state(path: str | os.PathLike, engine_id: str, tracker: dict[str, Any],
 
     Raises
     ------
-    HpcFoulError
-        If the file cannot be written (the old file is then unchanged).
+    StateFileOSError
+        If the file cannot be written (the old file is then unchanged); an OSError.
+    StateFileError
+        If the state is not JSON-serialisable.
     """
     p = Path(path)
     doc = {'format': STATE_FORMAT, 'version': STATE_VERSION, 'engine_id': str(engine_id),
@@ -106,7 +109,7 @@ def save_state(path: str | os.PathLike, engine_id: str, tracker: dict[str, Any],
         doc['sha256'] = _digest(doc)
         text = json.dumps(doc, allow_nan=True, separators=(',', ':'))
     except (TypeError, ValueError) as err:
-        raise HpcFoulError(f'state file {p}: state is not serialisable ({err})') from err
+        raise StateFileError(f'state file {p}: state is not serialisable ({err})') from err
     tmp = p.with_name(f'.{p.name}.{os.getpid()}.tmp')
     try:
         p.parent.mkdir(parents=True, exist_ok=True)
@@ -123,7 +126,8 @@ def save_state(path: str | os.PathLike, engine_id: str, tracker: dict[str, Any],
             tmp.unlink(missing_ok=True)
         except OSError:
             pass
-        raise HpcFoulError(f'state file {p}: cannot write ({err.strerror or err})') from err
+        raise StateFileOSError.wrap(f'state file {p}: cannot write ({err.strerror or err})',
+                                    err) from err
     return p
 
 
@@ -137,8 +141,10 @@ def load_state(path: str | os.PathLike, engine_id: str | None = None) -> StoredS
 
     Raises
     ------
-    HpcFoulError
-        Unreadable, not JSON, not a state file, unsupported version or other engine.
+    StateFileOSError
+        Unreadable (an OSError, raised from it).
+    StateFileError
+        Not JSON, not a state file, unsupported version or other engine.
     """
     p = Path(path)
     bak = p.with_name(p.name + '.bak')
@@ -148,41 +154,43 @@ def load_state(path: str | os.PathLike, engine_id: str | None = None) -> StoredS
         return None
     try:
         text = p.read_text(encoding='utf-8')
-    except (OSError, UnicodeDecodeError) as err:
-        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
-        raise HpcFoulError(f'state file {p}: cannot read ({reason}){hint}') from err
+    except OSError as err:
+        raise StateFileOSError.wrap(f'state file {p}: cannot read ({err.strerror or err}){hint}',
+                                    err) from err
+    except UnicodeDecodeError as err:
+        raise StateFileError(f'state file {p}: cannot read ({err}){hint}') from err
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as err:
-        raise HpcFoulError(f'state file {p}: corrupt JSON ({err.msg} at line {err.lineno} '
-                           f'column {err.colno}){hint}') from err
+        raise StateFileError(f'state file {p}: corrupt JSON ({err.msg} at line {err.lineno} '
+                             f'column {err.colno}){hint}') from err
     if not isinstance(doc, dict) or doc.get('format') != STATE_FORMAT:
-        raise HpcFoulError(f'state file {p}: not an hpcfoul_ros state file (expected '
-                           f'"format": "{STATE_FORMAT}"){hint}')
+        raise StateFileError(f'state file {p}: not an hpcfoul_ros state file (expected '
+                             f'"format": "{STATE_FORMAT}"){hint}')
     unknown = sorted(set(doc) - _KEYS)
     if unknown:
-        raise HpcFoulError(f'state file {p}: unknown field {unknown[0][:40]!r} (damaged or '
-                           f'written by another program){hint}')
+        raise StateFileError(f'state file {p}: unknown field {unknown[0][:40]!r} (damaged or '
+                             f'written by another program){hint}')
     stored_sum = doc.get('sha256')
     if stored_sum is not None and stored_sum != _digest(doc):
-        raise HpcFoulError(f'state file {p}: checksum mismatch (the content was damaged '
-                           f'after it was written){hint}')
+        raise StateFileError(f'state file {p}: checksum mismatch (the content was damaged '
+                             f'after it was written){hint}')
     version = doc.get('version')
     if version != STATE_VERSION:
-        raise HpcFoulError(f'state file {p}: version {version!r} is not supported (expected '
-                           f'{STATE_VERSION}){hint}')
+        raise StateFileError(f'state file {p}: version {version!r} is not supported (expected '
+                             f'{STATE_VERSION}){hint}')
     eid = doc.get('engine_id')
     if not isinstance(eid, str):
-        raise HpcFoulError(f'state file {p}: engine_id: expected a string, got {eid!r}{hint}')
+        raise StateFileError(f'state file {p}: engine_id: expected a string, got {eid!r}{hint}')
     if engine_id is not None and eid != engine_id:
-        raise HpcFoulError(f'state file {p}: recorded for engine_id {eid!r}, not '
-                           f'{engine_id!r}{hint}')
+        raise StateFileError(f'state file {p}: recorded for engine_id {eid!r}, not '
+                             f'{engine_id!r}{hint}')
     tracker = doc.get('tracker')
     if not isinstance(tracker, dict):
-        raise HpcFoulError(f'state file {p}: tracker: expected a mapping{hint}')
+        raise StateFileError(f'state file {p}: tracker: expected a mapping{hint}')
     replay = doc.get('replay')
     if replay is not None and not isinstance(replay, dict):
-        raise HpcFoulError(f'state file {p}: replay: expected a mapping or null{hint}')
+        raise StateFileError(f'state file {p}: replay: expected a mapping or null{hint}')
     saved = doc.get('saved_unix_ns', 0)
     return StoredState(eid, tracker, replay, saved if isinstance(saved, int) else 0, p)
 
@@ -202,6 +210,6 @@ def reset_state(path: str | os.PathLike) -> Path | None:
         os.replace(p, target)
         _fsync_dir(p.parent)
     except OSError as err:
-        raise HpcFoulError(f'state file {p}: cannot move aside for reset '
-                           f'({err.strerror or err})') from err
+        raise StateFileOSError.wrap(f'state file {p}: cannot move aside for reset '
+                                    f'({err.strerror or err})', err) from err
     return target

@@ -1,0 +1,61 @@
+"""Flight bags: reading without ROS, identity and resume, writers, the output recorder.
+
+What lives here (one concern per module; only the names below are the API):
+
+- :mod:`.cdr` -- CDR encode/decode of std_msgs String/Float64/Float32;
+- :mod:`.mcap_reader` -- MCAP structure (:class:`McapFile`, :class:`Segment`) and
+  per-chunk access; :mod:`.layout` -- which files make up a bag;
+- :mod:`.reader` -- :func:`iter_bag_samples`, :func:`check_bag`, :func:`bag_topics`
+  (the MCAP fast path; :mod:`.rosbags_reader` for sqlite3/file-compressed bags);
+- :mod:`.raw` -- raw ``(topic, type, t, cdr)`` streams for ``bag_player``;
+- :mod:`.identity` -- :func:`bag_identity`, :class:`ReplayCursor` (resume rule);
+- :mod:`.writer` -- :class:`FlightBagWriter`, :func:`single_mcap`, Jazzy definitions;
+- :mod:`.recorder` -- :class:`OutputRecorder` (the node's ``record:=``).
+
+Reading never imports rclpy (only :meth:`OutputRecorder.write` of a message object
+does). Errors: :class:`~hpcfoul_ros.core.errors.BagError` for a bag that is not a
+readable flight bag, :class:`~hpcfoul_ros.core.errors.BagOSError` (also an
+:class:`OSError`, raised from it) when the operating system fails to read or write.
+Importers: the CLI, the node and its replay driver, ``bag_player``, bench and tests;
+nothing in ``core`` imports this package.
+"""
+
+from __future__ import annotations
+
+from ..core.errors import BagError, BagOSError
+from .cdr import encode_float32, encode_float64, encode_string
+from .identity import ReplayCursor, bag_identity
+from .mcap_reader import McapFile, Segment
+from .raw import bag_topic_types, iter_raw_messages
+from .reader import bag_topics, check_bag, iter_bag_samples
+from .recorder import OutputRecorder
+from .topics import DEFAULT_TOPIC_MAP, LOGICAL_TOPICS, REQUIRED_TOPICS, TOPIC_TYPES, BagTopic
+from .writer import BagWriter, FlightBagWriter, jazzy_msgdef, qos_profile, single_mcap
+
+__all__ = [
+    'DEFAULT_TOPIC_MAP',
+    'LOGICAL_TOPICS',
+    'REQUIRED_TOPICS',
+    'TOPIC_TYPES',
+    'BagError',
+    'BagOSError',
+    'BagTopic',
+    'BagWriter',
+    'FlightBagWriter',
+    'McapFile',
+    'OutputRecorder',
+    'ReplayCursor',
+    'Segment',
+    'bag_identity',
+    'bag_topic_types',
+    'bag_topics',
+    'check_bag',
+    'encode_float32',
+    'encode_float64',
+    'encode_string',
+    'iter_bag_samples',
+    'iter_raw_messages',
+    'jazzy_msgdef',
+    'qos_profile',
+    'single_mcap',
+]
