@@ -96,7 +96,7 @@ def _state_path(out: Path, job: EngineJob) -> Path:
 
 def _pending(job: EngineJob, registry: Registry) -> tuple[list[BagEntry], int]:
     """The engine's bags not yet ``done`` (same path and digest) and the number skipped."""
-    from ..bag_io import bag_identity
+    from ..bag import bag_identity
 
     done = registry.done_bags(job.serial)
     todo = []

@@ -81,7 +81,7 @@ def replay_bag_task(config: dict[str, Any], bag: str, airport: str | None,
         ``skipped_samples``, ``flights_to_wash``), ``seconds`` [s], ``rss_bytes``,
         ``pid``; when false: ``error``.
     """
-    from ..bag_io import DEFAULT_TOPIC_MAP
+    from ..bag import DEFAULT_TOPIC_MAP
     from ..cli_bags import replay_bag
     from ..core.streaming.tracker import TrackerConfig
 
