@@ -2,6 +2,11 @@
 
 Every rclpy participant here runs on loopback only (ROS_AUTOMATIC_DISCOVERY_RANGE
 = LOCALHOST) and on the domain id the test passes (issue 3 range 11-19).
+
+Every ``timeout`` argument below is what the wait needs on an idle machine; it is
+multiplied by ``HPCFOUL_TEST_TIME_SCALE`` (:mod:`timing`, the one place that reads it).
+Waits are on conditions (a diagnostics value, a graph endpoint, a publisher match),
+never fixed sleeps.
 """
 
 from __future__ import annotations
@@ -18,12 +23,16 @@ from pathlib import Path
 from typing import Any
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+if str(Path(__file__).parent) not in sys.path:  # imported as test.node_harness too
+    sys.path.insert(0, str(Path(__file__).parent))
 
 import rclpy  # noqa: E402
 from domains import ros_domain  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from timing import deadline  # noqa: E402
 
+#: Idle-machine start-up time of a node subprocess [s] (scaled by :func:`timing.deadline`).
 NODE_START_TIMEOUT_S = 30.0
 
 
@@ -70,13 +79,13 @@ class NodeProcess:
     def kill(self) -> None:
         if self.alive():
             self.proc.send_signal(signal.SIGKILL)
-        self.proc.wait(10)
+        self.proc.wait(deadline(10))
 
     def stop(self) -> int:
         if self.alive():
             self.proc.send_signal(signal.SIGINT)
             try:
-                self.proc.wait(10)
+                self.proc.wait(deadline(10))
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(5)
@@ -96,7 +105,7 @@ def run_node(domain_id: int, params: dict[str, Any], timeout: float = 60.0,
     for k, v in params.items():
         cmd += ['-p', f'{k}:={ros_value(v)}']
     return subprocess.run(cmd, env=ros_env(domain_id), capture_output=True, text=True,
-                          timeout=timeout)
+                          timeout=deadline(timeout))
 
 
 class Probe:
@@ -116,6 +125,8 @@ class Probe:
 
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
         self._clients: dict[tuple[str, type], Any] = {}
+        self._matched: dict[Any, list[int]] = {}  # publisher -> [total matches so far]
+        self._error: BaseException | None = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -124,8 +135,18 @@ class Probe:
         try:
             while not self._stop.is_set():
                 self.executor.spin_once(timeout_sec=0.05)
-        except Exception:  # noqa: BLE001 - shutdown race
-            pass
+        except Exception as err:  # noqa: BLE001 - kept and raised by every wait
+            if self._stop.is_set() or not self.context.ok():
+                return  # close() is shutting the executor down under the spin
+            with self._lock:
+                self._error = err
+                self._lock.notify_all()
+
+    def check(self) -> None:
+        """Raise if the spin thread died (a callback raised): the test must not go on
+        waiting for messages nobody receives."""
+        if self._error is not None:
+            raise AssertionError(f'probe spin thread died: {self._error!r}') from self._error
 
     def _on_diag(self, msg) -> None:
         with self._lock:
@@ -145,9 +166,11 @@ class Probe:
     def wait_diag(self, predicate: Callable[[], Any], timeout: float = 20.0,
                   what: str = 'diagnostics') -> Any:
         """Wait (woken by each /diagnostics message) until ``predicate()`` holds."""
+        timeout = deadline(timeout)
         end = time.monotonic() + timeout
         with self._lock:
             while True:
+                self.check()
                 got = predicate()
                 if got:
                     return got
@@ -165,21 +188,20 @@ class Probe:
         """A ``sync`` for :func:`publish_samples`: wait until the node saw each tick and
         took each step's samples (needs a small ``diagnostics_period_s``)."""
 
-        deadline: list[float] = []
+        end: list[float] = []
+        limit = deadline(timeout)
 
         def sync(kind: str, index: int, smp) -> bool:
             if kind == 'clock':
-                if not deadline or index != deadline[1]:
-                    deadline[:] = [time.monotonic() + timeout, index]
-                left = deadline[0] - time.monotonic()
-                try:
-                    self.wait_diag(lambda: self.stamps.get(hardware_id, -1) >= smp.stamp_ns,
-                                   min(0.25, max(left, 0.0)), f'node clock {smp.stamp_ns}')
-                except AssertionError:
+                if not end or index != end[1]:
+                    end[:] = [time.monotonic() + limit, index]
+                left = end[0] - time.monotonic()
+                if not self.wait_until(lambda: self.stamps.get(hardware_id, -1) >= smp.stamp_ns,
+                                       min(0.25, max(left, 0.0))):
                     if left <= 0:
-                        raise AssertionError(f'timed out after {timeout:g} s waiting for the '
-                                             f'node clock to reach {smp.stamp_ns}') from None
-                    return False
+                        raise AssertionError(f'timed out after {limit:g} s waiting for the '
+                                             f'node clock to reach {smp.stamp_ns}')
+                    return False  # re-tick
                 return True
             else:
                 want = base + per_step * (index + 1)
@@ -188,6 +210,18 @@ class Probe:
             return True
 
         return sync
+
+    def wait_until(self, predicate: Callable[[], Any], seconds: float) -> Any:
+        """``predicate()`` once it holds within ``seconds`` (unscaled: a retry period,
+        not a deadline), else None."""
+        end = time.monotonic() + seconds
+        with self._lock:
+            while True:
+                self.check()
+                got = predicate()
+                if got or time.monotonic() >= end:
+                    return got or None
+                self._lock.wait(min(end - time.monotonic(), 0.1))
 
     def status(self, hardware_id: str, name: str) -> dict[str, Any] | None:
         with self._lock:
@@ -200,8 +234,11 @@ class Probe:
 
     def wait_for(self, predicate: Callable[[], Any], timeout: float = 20.0,
                  what: str = 'condition') -> Any:
+        """Poll ``predicate()`` (every 50 ms) until it holds."""
+        timeout = deadline(timeout)
         end = time.monotonic() + timeout
         while time.monotonic() < end:
+            self.check()
             got = predicate()
             if got:
                 return got
@@ -216,8 +253,48 @@ class Probe:
                              s['received'] > t0 and s, timeout, f'fresh {name!r}')
 
     def publisher_node(self, namespace: str = '') -> Any:
+        """A driver node, spun with the probe (so its publishers' match events arrive)."""
         node = rclpy.create_node('driver', namespace=namespace or None, context=self.context)
+        self.executor.add_node(node)
         return node
+
+    def input_publishers(self, driver: Any, qos: Any = None) -> dict[str, Any]:
+        """The node's input publishers on ``driver`` (the topics and types of
+        ``flight_publisher.publish_samples``; pass them to it as ``publishers``), each
+        counting the subscriptions it matched (see :meth:`wait_matched`)."""
+        from rclpy.event_handler import PublisherEventCallbacks
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Float32, Float64, String
+
+        pubs = {}
+        for topic, cls in (('flight_phase', String), ('altitude', Float64), ('mach', Float32),
+                           ('n1', Float32), ('/clock', Clock)):
+            cell = [0]
+
+            def on_matched(info, cell=cell) -> None:
+                with self._lock:
+                    cell[0] = max(cell[0], int(info.total_count))
+                    self._lock.notify_all()
+
+            pubs[topic] = driver.create_publisher(
+                cls, topic, (qos or 10) if topic != '/clock' else 10,
+                event_callbacks=PublisherEventCallbacks(matched=on_matched))
+            self._matched[pubs[topic]] = cell
+        return pubs
+
+    def matched(self, pubs: dict[str, Any]) -> dict[str, int]:
+        """Subscriptions each publisher of :meth:`input_publishers` matched so far."""
+        with self._lock:
+            return {t: self._matched[p][0] for t, p in pubs.items()}
+
+    def wait_matched(self, pubs: dict[str, Any], before: dict[str, int],
+                     timeout: float = NODE_START_TIMEOUT_S) -> None:
+        """Wait until every publisher matched a subscription after ``before`` (a
+        :meth:`matched` snapshot): a restarted node's readers. A reliable publisher
+        delivers everything it publishes from then on (a SIGKILLed node's endpoints
+        linger until their lease expires, so a subscription count says nothing)."""
+        self.wait_diag(lambda: all(n > before[t] for t, n in self.matched(pubs).items()),
+                       timeout, 'the restarted node to match every input publisher')
 
     def subscriber_gids(self, topics: list[str]) -> dict[str, set[bytes]]:
         """Graph view: gids of the subscriptions on each topic."""
@@ -233,7 +310,6 @@ class Probe:
             return all(now[t] - old[t] for t in old)
 
         self.wait_for(fresh, timeout, 'the restarted node to subscribe')
-        time.sleep(0.2)  # matching follows discovery closely
 
     def wait_subscribed(self, pubs: dict, timeout: float = NODE_START_TIMEOUT_S) -> None:
         self.wait_for(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()),
@@ -243,7 +319,7 @@ class Probe:
         from std_srvs.srv import Trigger
 
         cli = self._client(Trigger, service)
-        if not cli.wait_for_service(timeout_sec=timeout):
+        if not cli.wait_for_service(timeout_sec=deadline(timeout)):
             raise AssertionError(f'service {service} not available')
         fut = cli.call_async(Trigger.Request())
         self.wait_for(fut.done, timeout, f'{service} response')
@@ -255,7 +331,7 @@ class Probe:
         from rclpy.parameter import Parameter
 
         cli = self._client(SetParameters, f'{node_fqn}/set_parameters')
-        if not cli.wait_for_service(timeout_sec=timeout):
+        if not cli.wait_for_service(timeout_sec=deadline(timeout)):
             raise AssertionError(f'{node_fqn}/set_parameters not available')
         req = SetParameters.Request()
         req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
@@ -281,7 +357,7 @@ class Probe:
 
     def close(self) -> None:
         self._stop.set()
-        self._thread.join(5.0)
+        self._thread.join(deadline(5.0))
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from mcap_ros2.reader import read_ros2_messages
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -119,7 +120,11 @@ def test_make_bag_readback_mcap_ros2(flight_bag):
         assert m.schema.name == EXPECTED_TYPES[m.channel.topic]
         assert m.schema.encoding == 'ros2msg'
         assert m.channel.message_encoding == 'cdr'
-        assert b'offered_qos_profiles' not in m.channel.metadata or True
+        # rosbag2 (Jazzy) restores each topic's QoS on playback from this channel
+        # metadata: the node's inputs are reliable, volatile, keep-last 10.
+        (qos,) = yaml.safe_load(m.channel.metadata['offered_qos_profiles'])
+        assert (qos['reliability'], qos['durability'], qos['history'], qos['depth']) == \
+            ('reliable', 'volatile', 'keep_last', 10), qos
         counts[m.channel.topic] = counts.get(m.channel.topic, 0) + 1
         values.setdefault(m.channel.topic, []).append(m.ros_msg.data)
     assert counts == {t: len(s) for t, s in streams.topics.items()}

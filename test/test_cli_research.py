@@ -19,6 +19,7 @@ from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
 from hpcfoul_ros.core.chain.parameters import default_engine
 from test import paper_tables as ref
 from test.core.test_calibration import TABLE_PARAMS
+from test.core.test_deposition import reference_chain
 from test.core.test_profile_io import write_cams, write_csv
 
 MILESTONES = ('N25', 'N50', 'N75', 'N90')
@@ -43,8 +44,18 @@ def test_seasons_ordering(capsys):
     # Fig. seasonal (paper Sec. 4.5): JJA > MAM > SON > DJF at N = 360.
     assert out['JJA'] > out['MAM'] > out['SON'] > out['DJF'] > 0
     assert out['cycles'] == 360
-    # Stage 1 holds at most its saturation mass per blade (Table depcap: 0.1410 g).
+    # Invariant only (the Eq. clip makes it hold whatever the doses): stage 1 holds at
+    # most its saturation mass per blade (Table depcap: 0.1410 g) ...
     assert max(out[s] for s in SEASONS) < ref.table_depcap_m_inf_g[0] * 1e3
+    # ... the check that can fail: each window (360 flights at its season's dose, as
+    # --cycles = --flights-per-season = 360) against the 50-digit transcription of
+    # Eqs. (stator)-(rotor), blade-count weighted mean of stator and rotor [mg].
+    p = default_engine().deposition
+    n_s, n_r = p.stator_count[0], p.rotor_count[0]
+    for s in SEASONS:
+        m_s, m_r, _ = reference_chain([out['dose_by_season_mg'][s]] * 360)[-1]
+        want = (n_s * m_s[0] + n_r * m_r[0]) / (n_s + n_r) * 1e3
+        assert out[s] == pytest.approx(want, rel=1e-9), s
 
 
 def test_routes_ordering(capsys):

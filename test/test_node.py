@@ -14,7 +14,6 @@ import math
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +37,7 @@ from hpcfoul_ros.flight_publisher import (
 
 sys.path.insert(0, str(Path(__file__).parent))
 from node_harness import NodeProcess, Probe, read_state, ros_domain, ros_env, run_node  # noqa: E402,E501
+from timing import deadline  # noqa: E402
 
 ENGINE = default_engine()
 ENVS = default_environments()
@@ -46,7 +46,7 @@ FLOW = SurrogateMassFlow(ENGINE.mass_flow)
 EFF = 'fouling_node: HPC efficiency'
 DOSE = 'fouling_node: flight dose'
 REPO = Path(__file__).resolve().parent.parent
-pytestmark = pytest.mark.timeout(300)
+pytestmark = pytest.mark.timeout(deadline(75))
 
 
 def stage(j: int) -> str:
@@ -118,13 +118,14 @@ def graph(request):
 INPUT_TOPICS = ['/flight_phase', '/altitude', '/mach', '/n1', '/clock']
 
 
-def restart(probe, nodes, tmp_path, domain, params, hw='eng_a'):
-    """SIGKILL the last node and start it again on the same state file."""
-    old = probe.subscriber_gids(INPUT_TOPICS)
+def restart(probe, nodes, tmp_path, domain, params, pubs, hw='eng_a'):
+    """SIGKILL the last node and start it again on the same state file; return once
+    every input publisher of ``pubs`` matched the new node."""
+    before = probe.matched(pubs)
     nodes[-1].kill()
     state = read_state(params['state_file'])['tracker']
     start(probe, nodes, tmp_path, domain, params, hw=hw)
-    probe.wait_new_subscribers(old)
+    probe.wait_matched(pubs, before)
     return state
 
 
@@ -145,7 +146,7 @@ def start(probe, nodes, tmp_path, domain, params, namespace='', hw='eng_a'):
 def drive(probe, samples, hw='eng_a', namespace='', rate=100.0, base=0, qos=None,
           publishers=None):
     drv = probe.publisher_node(namespace)
-    pubs = publishers or publish_samples(drv, [], rate, qos=qos)
+    pubs = publishers or probe.input_publishers(drv, qos)
     probe.wait_subscribed(pubs)
     with probe._lock:
         probe.stamps.pop(hw, None)
@@ -218,7 +219,7 @@ def test_sigkill_mid_flight_and_after_touchdown(graph, tmp_path):
     start(probe, nodes, tmp_path, domain, params)
     pubs = drive(probe, flight[:cut])
     assert flight[cut - 1].phase not in ('taxi_out', 'taxi_in', 'parked')
-    ckpt = restart(probe, nodes, tmp_path, domain, params)  # SIGKILL mid-flight
+    ckpt = restart(probe, nodes, tmp_path, domain, params, pubs)  # SIGKILL mid-flight
     assert ckpt['engine_state']['cycles'] == 0 and ckpt['flight_dose_mg'] > 0.0
     # every checkpoint_period_s (5 s of node clock) in flight: at most 5 s behind the kill
     assert flight[cut - 1].stamp_ns - ckpt['last_stamp_ns'] < 5 * 10**9
@@ -232,7 +233,7 @@ def test_sigkill_mid_flight_and_after_touchdown(graph, tmp_path):
     assert_allclose(num(probe, 'eng_a', stage(1), 'stator_mg_per_blade'),
                     want.result().stator_mg[0], rtol=1e-12)
     # SIGKILL after touchdown (touchdown checkpoint on disk): no cycle lost or doubled
-    after = restart(probe, nodes, tmp_path, domain, params)
+    after = restart(probe, nodes, tmp_path, domain, params, pubs)
     assert after['engine_state']['cycles'] == 1
     assert probe.value('eng_a', EFF, 'cycles') == '1'
     second = short_flight(flight[-1].stamp_ns + 10**9)
@@ -393,25 +394,19 @@ def test_record_wash_and_cycles_to_threshold(graph, tmp_path):
 
 @pytest.mark.parametrize('graph', [17], indirect=True, ids=['domain17'])
 def test_sim_time_50x_gives_the_real_time_dose(graph, tmp_path):
+    """The node integrates on its clock (sim time from /clock), so 50x and 1x real time
+    give the dose of the samples' own time stamps. Real time is simulated by driving
+    the node's clock at 1 Hz, not by racing the wall: stamping at receipt on the system
+    clock would make a 100 ms scheduling stall a 1e-2 error (issue 15 item 3)."""
     probe, nodes, domain = graph
     seg = short_flight(DEFAULT_START_NS)[40:52]  # climb: altitude, N1 and Mach all changing
     want = core_tracker(seg).flight_dose_mg
-    start(probe, nodes, tmp_path, domain, base_params(tmp_path))
-    t0 = time.monotonic()
-    drive(probe, seg, rate=50.0)
-    assert time.monotonic() - t0 < 11 / 50 + 5.0
-    assert_allclose(num(probe, 'eng_a', DOSE, 'flight_dose_mg'), want, rtol=1e-9)
-    # the same segment in real time (system clock, 1 Hz wall): each 1 s interval is
-    # stamped at receipt, so loopback latency jitter (well under 10 ms per interval) is
-    # the only difference: 1e-2 relative.
-    start(probe, nodes, tmp_path, domain,
-          base_params(tmp_path, 'eng_rt', use_sim_time=False), '/rt', hw='eng_rt')
-    drv = probe.publisher_node('/rt')
-    pubs = publish_samples(drv, [], 1.0)
-    probe.wait_subscribed({k: v for k, v in pubs.items() if k != '/clock'})
-    publish_samples(drv, seg, 1.0, clock=False, publishers=pubs)
-    probe.wait_diag(lambda: probe.samples('eng_rt') == 4 * len(seg), 10, 'real-time samples')
-    assert_allclose(num(probe, 'eng_rt', DOSE, 'flight_dose_mg'), want, rtol=1e-2)
+    for hw, ns, rate in (('eng_a', '', 50.0), ('eng_rt', '/rt', 1.0)):
+        start(probe, nodes, tmp_path, domain, base_params(tmp_path, hw), ns, hw=hw)
+        drive(probe, seg, hw=hw, namespace=ns, rate=rate)
+        assert_allclose(num(probe, hw, DOSE, 'flight_dose_mg'), want, rtol=1e-9)
+        # the node's clock is the /clock it was driven with (the wall is months later)
+        assert probe.stamps[hw] == seg[-1].stamp_ns
 
 
 @pytest.mark.parametrize('graph', [18], indirect=True, ids=['domain18'])
@@ -514,10 +509,17 @@ def test_publish_during_shutdown_is_not_an_error(tmp_path, monkeypatch):
     rclpy.init(context=context)
     node = FoulingNode(context=context, parameter_overrides=[
         Parameter('state_file', value=str(tmp_path / 's.json'))])
+    published = []
+    for pub in node.publishers:  # record every publish call of the node
+        monkeypatch.setattr(pub, 'publish', lambda msg, p=pub, real=pub.publish: (
+            published.append(p.topic_name), real(msg))[-1])
     try:
         node.publish_state()  # a live context publishes normally
+        assert '/diagnostics' in published and '/fouling_node/hpc_efficiency' in published
+        published.clear()
         context.shutdown()
-        node.publish_state()  # shut down: skipped, no exception
+        node.publish_state()  # shut down: skipped, no exception ...
+        assert published == []  # ... and nothing published
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)

@@ -24,6 +24,7 @@ from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
 from hpcfoul_ros.core.data.flight_synthesis import parse_start, synthesize_flights
 from test.bag_faults import DAMAGES, EXPECTED_MESSAGE, damaged_copy
 from test.node_harness import ros_env
+from test.timing import deadline
 
 BIN = Path(sys.executable).parent
 TS = get_typestore(Stores.ROS2_JAZZY)
@@ -155,15 +156,15 @@ def test_live_via_bag_player_within_one_percent(tmp_path):
                                      max_sample_gap_s=60.0),
                             env=ros_env(29), stdout=log, stderr=subprocess.STDOUT)
     try:
-        time.sleep(1.0)
+        # the player waits for the node's subscriptions (--wait), then plays
         player = subprocess.run([str(BIN / 'bag_player'), str(bag), '--rate', '100',
-                                 '--wait', '20'], env=ros_env(29), capture_output=True,
-                                text=True, timeout=240)
+                                 '--wait', repr(deadline(20))], env=ros_env(29),
+                                capture_output=True, text=True, timeout=deadline(60))
         assert player.returncode == 0, player.stderr
-        deadline = time.monotonic() + 15
-        while time.monotonic() < deadline:
-            if state.is_file() and tracker_of(state)['engine_state']['cycles'] >= 1:
-                break
+        end = time.monotonic() + deadline(15)
+        while not (state.is_file() and tracker_of(state)['engine_state']['cycles'] >= 1):
+            assert time.monotonic() < end, \
+                f'no touchdown checkpoint within {deadline(15):g} s: {log.name}'
             time.sleep(0.2)
     finally:
         node.send_signal(2)

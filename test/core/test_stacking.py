@@ -15,8 +15,11 @@ from test import paper_tables as ref
 
 def test_clean_stage_pressure_ratios_reproduce_table_cleanbaseline():
     res = default_engine().clean
-    # DESIGN.md s.4: pi_0,j within 2e-4 of Table cleanbaseline.
-    assert_allclose(res.clean_pressure_ratio, ref.table_cleanbaseline_pi0, rtol=0, atol=2e-4)
+    # DESIGN.md s.4: pi_0,j within 2e-4 of Table cleanbaseline, stages 2-9. Stage 1 is
+    # not a check: T_t25 is solved from the table's pi_0,1 (DESIGN.md s.3), so stage 1
+    # reproduces it by construction (circular); T_t25 itself is tested below.
+    assert_allclose(res.clean_pressure_ratio[1:], ref.table_cleanbaseline_pi0[1:], rtol=0,
+                    atol=2e-4)
     # DESIGN.md s.3: the product is ~10.57 (Table engine_params: HPC PR ~10.5).
     assert abs(np.prod(res.clean_pressure_ratio) - 10.57) < 0.01
 

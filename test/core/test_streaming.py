@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -355,19 +354,10 @@ def test_config_validation_names_field_and_range():
         validate_node_settings({'engine_id': ' '})
 
 
-def test_per_sample_cost_is_small():
-    # Issue 3 brief: a few microseconds per sample (replay benchmark path). Loose bound for a
-    # shared 2-core machine; the point is no per-sample numpy work.
-    _, stream = profile_stream()
-    tr = tracker(season='JJA')
-    t0 = time.perf_counter()
-    for _ in range(3):
-        for x in stream:
-            tr.submit(*x)
-        tr = tracker(season='JJA')
-    per = (time.perf_counter() - t0) / (3 * len(stream))
-    assert per < 50e-6
-    assert set(tr.phase_dose_mg) == set(PHASES)
+# The per-sample cost of EngineTracker.submit (issue 3 brief: a few microseconds per
+# sample) is a speed claim, so it is shown by bench/bench_replay.py (samples/s of the
+# replay path against rosbags' raw iteration, measured in the same run), not by a timed
+# test: a wall-clock bound here failed or passed with the machine's load (issue 15).
 
 
 GOOD = {

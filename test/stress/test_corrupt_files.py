@@ -238,7 +238,10 @@ def _yaml_cases(tmp_path: Path) -> list[tuple[str, str, Path, str]]:
          eng.replace('  bypass_ratio: 5.3\n', ''), 'bypass_ratio')
     case('environments_config', '--environments', 'env_syntax.yaml',
          'airports:\n  RAK: [unclosed\n', 'YAML')
-    case('environments_config', '--environments', 'env_empty.yaml', '', '')
+    # An empty file is an empty YAML document: the message must say what was expected
+    # (every message contains '', so that could not fail).
+    case('environments_config', '--environments', 'env_empty.yaml', '',
+         'expected a mapping at the top level')
     case('flight_profile_config', '--flight-profile', 'prof_syntax.yaml',
          prof.replace('phases:', 'phases: {', 1), 'YAML')
     case('flight_profile_config', '--flight-profile', 'prof_bad_mach.yaml',
