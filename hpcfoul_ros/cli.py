@@ -39,7 +39,7 @@ __all__ = ['main']
 # Modules adding subcommands: each defines ``register(sub, common)`` that adds its
 # parsers with ``set_defaults(func=...)``; ``func(args)`` returns the JSON object.
 PLUGIN_MODULES = ('hpcfoul_ros.cli_research', 'hpcfoul_ros.cli_bags', 'hpcfoul_ros.cli_fleet',
-                  'hpcfoul_ros.cli_fleet_replay')
+                  'hpcfoul_ros.cli_fleet_replay', 'hpcfoul_ros.cli_prognostics')
 
 
 class Context:

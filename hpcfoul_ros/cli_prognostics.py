@@ -1,0 +1,188 @@
+"""``hpcfoul estimate`` and ``hpcfoul wash-plan`` (DESIGN.md s.8, issue 11).
+
+``estimate`` fuses an engine's nominal dose history with its measured
+``delta_eta`` trend (ProgPy UKF or particle filter on the core kernel) and
+forecasts the flights to the wash threshold with bounds. ``wash-plan`` finds
+the wash interval that minimises cost per flight for an airport's annual
+season mix.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .core.configio import csv_number, read_csv
+from .core.errors import HpcFoulError, check_range
+
+__all__ = ['cmd_estimate', 'cmd_wash_plan', 'read_measurements', 'read_washes', 'register']
+
+
+def read_measurements(path: str | Path, n_doses: int) -> list[Any]:
+    """Rows ``cycle,delta_eta[,sigma]`` of a measurement CSV.
+
+    A blank ``delta_eta`` is a gap (no measurement); cycles must increase and lie in
+    1..``n_doses`` (a measurement after a flight the doses file does not have is
+    refused, naming the line).
+    """
+    from .prognostics.history import Measurement
+
+    src = str(path)
+    rows = read_csv(path, ('cycle', 'delta_eta'))
+    out: list[Measurement] = []
+    prev = 0
+    for line, rec in rows:
+        cycle = _cycle(src, line, rec)
+        if cycle > n_doses:
+            raise HpcFoulError(f'{src}: line {line}: cycle {cycle} is after the last flight of '
+                               f'the doses file ({n_doses} flights); valid range [1, {n_doses}]')
+        if cycle <= prev:
+            raise HpcFoulError(f'{src}: line {line}: cycle {cycle} is not after the previous '
+                               f'row\'s cycle {prev} (cycles must increase)')
+        prev = cycle
+        if not (rec.get('delta_eta') or '').strip():
+            continue  # a gap in the trend
+        z = csv_number(src, line, 'delta_eta', rec)
+        if not -1.0 <= z <= 1.0:
+            raise HpcFoulError(f'{src}: line {line}: delta_eta {z!r} is outside the valid '
+                               'range [-1, 1]')
+        sigma = None
+        if (rec.get('sigma') or '').strip():
+            sigma = csv_number(src, line, 'sigma', rec)
+            if not 0.0 < sigma <= 1.0:
+                raise HpcFoulError(f'{src}: line {line}: sigma {sigma!r} is outside the valid '
+                                   'range (0, 1]')
+        out.append(Measurement(cycle, z, sigma))
+    return out
+
+
+def _cycle(src: str, line: int, rec: dict[str, str]) -> int:
+    c = csv_number(src, line, 'cycle', rec)
+    if not math.isfinite(c) or c != int(c) or c < 1:
+        raise HpcFoulError(f'{src}: line {line}: cycle {c!r} is outside the valid range: an '
+                           'integer >= 1')
+    return int(c)
+
+
+def read_washes(path: str | Path, n_doses: int, default_recovery: float) -> dict[int, float]:
+    """Rows ``cycle[,recovery_fraction]``: a wash after that cycle's flight."""
+    src = str(path)
+    out: dict[int, float] = {}
+    for line, rec in read_csv(path, ('cycle',)):
+        cycle = _cycle(src, line, rec)
+        if cycle > n_doses:
+            raise HpcFoulError(f'{src}: line {line}: cycle {cycle} is after the last flight of '
+                               f'the doses file ({n_doses} flights); valid range [1, {n_doses}]')
+        frac = default_recovery
+        if (rec.get('recovery_fraction') or '').strip():
+            frac = csv_number(src, line, 'recovery_fraction', rec)
+            if not 0.0 <= frac <= 1.0:
+                raise HpcFoulError(f'{src}: line {line}: recovery_fraction {frac!r} is outside '
+                                   'the valid range [0, 1]')
+        if cycle in out:
+            raise HpcFoulError(f'{src}: line {line}: a second wash after cycle {cycle}')
+        out[cycle] = frac
+    return out
+
+
+def _future_dose_mg(args: argparse.Namespace, ctx: Any, doses: np.ndarray) -> tuple[float, str]:
+    if args.future_dose_mg is not None:
+        if args.airport or args.season:
+            raise HpcFoulError('--future-dose-mg: give either it or --airport/--season')
+        return check_range('--future-dose-mg', args.future_dose_mg, 0.0), 'future-dose-mg'
+    if args.airport or args.season:
+        if not (args.airport and args.season):
+            raise HpcFoulError('--airport/--season: give both (the return flight the engine '
+                               'keeps flying)')
+        from .cli import _season
+        from .core.chain.dose import flight_dose
+        env = ctx.environments[args.airport.upper()]
+        fd = flight_dose(ctx.engine, env, _season(args.season), ctx.profile, flow=ctx.flow)
+        return fd.dose_mg, f'{env.code} {fd.season} return flight'
+    return float(doses[-1]), 'last flight of the doses file'
+
+
+def cmd_estimate(args: argparse.Namespace) -> dict[str, Any]:
+    from .cli import Context, read_dose_csv
+    from .prognostics.engine_model import HpcFoulingPrognosticsModel, KernelAdapter
+    from .prognostics.history import estimate_history
+
+    doses = read_dose_csv(args.doses)
+    meas = read_measurements(args.measurements, doses.size)
+    recovery = check_range('--wash-recovery', args.wash_recovery, 0.0, 1.0)
+    washes = read_washes(args.washes, doses.size, recovery) if args.washes else {}
+    ctx = Context(args)
+    future, source = _future_dose_mg(args, ctx, doses)
+    sigma = check_range('--sigma', args.sigma, 0.0, 1.0, low_inclusive=False)
+    model = HpcFoulingPrognosticsModel(
+        kernel=KernelAdapter(chain=ctx.chain), wash_threshold_delta_eta=args.threshold,
+        measurement_noise={'delta_eta': sigma})
+    res = estimate_history(model, doses, meas, washes, future, kind=args.filter,
+                           n_particles=args.particles, samples=args.samples, seed=args.seed,
+                           scatter_sd=check_range('--dose-scatter', args.dose_scatter, 0.0, 3.0))
+    out = res.to_dict()
+    out.update({'filter': args.filter, 'future_dose_source': source, 'washes':
+                [{'cycle': c, 'recovery_fraction': f} for c, f in sorted(washes.items())],
+                'dose_scatter_sd': args.dose_scatter, 'seed': args.seed, 'plot': args.plot})
+    if args.plot:
+        from .prognostics.plots import plot_estimate
+        plot_estimate(res, meas, washes, args.plot)
+    if not args.json:
+        m = out['exposure_multiplier']
+        c = out['cycles_to_threshold']
+        print(f'{out["cycles"]} flights, {out["measurements"]} measurements ({args.filter})')
+        print(f'  exposure multiplier {m["mean"]:.3f} (sd {m["sd"]:.3f}, 90 % '
+              f'{m["p05"]:.3f}-{m["p95"]:.3f})')
+        print(f'  delta_eta now {out["delta_eta"]["mean"]:.6f} (sd {out["delta_eta"]["sd"]:.6f})'
+              f'; open-loop model {out["prior_delta_eta"]:.6f}')
+        print(f'  flights to delta_eta <= -{res.threshold_delta_eta:g} at {future:.1f} mg per '
+              f'flight: P5 {c["p05"]:.0f}, P50 {c["p50"]:.0f}, P95 {c["p95"]:.0f}')
+        if args.plot:
+            print(f'  plot: {args.plot}')
+    return out
+
+
+def cmd_wash_plan(args: argparse.Namespace) -> dict[str, Any]:
+    from .prognostics.washplan import run_wash_plan
+    return run_wash_plan(args)
+
+
+def register(sub: Any, common: argparse.ArgumentParser) -> None:
+    """Add ``estimate`` and ``wash-plan`` to the ``hpcfoul`` parser."""
+    p = sub.add_parser('estimate', parents=[common],
+                       help='fuse measured delta_eta with the model: exposure, forecast')
+    p.set_defaults(func=cmd_estimate)
+    p.add_argument('--doses', required=True, help='nominal doses CSV (dose_mg per flight)')
+    p.add_argument('--measurements', required=True,
+                   help='CSV cycle,delta_eta[,sigma]: measured after that cycle')
+    p.add_argument('--washes', help='CSV cycle[,recovery_fraction]: wash after that cycle')
+    p.add_argument('--wash-recovery', type=float, default=1.0,
+                   help='recovery fraction of washes without one (default 1.0, as the node)')
+    p.add_argument('--threshold', type=float, default=0.0025,
+                   help='wash threshold on the loss -delta_eta (default 0.0025, as the node)')
+    p.add_argument('--airport', help='future flights: this airport\'s return flight ...')
+    p.add_argument('--season', help='... in this season (DJF, MAM, JJA, SON)')
+    p.add_argument('--future-dose-mg', type=float, help='future flights: this dose [mg]')
+    p.add_argument('--sigma', type=float, default=1e-3,
+                   help='measurement sd where the file has none (default 1e-3)')
+    p.add_argument('--filter', choices=('ukf', 'pf'), default='ukf')
+    p.add_argument('--particles', type=int, default=1000)
+    p.add_argument('--samples', type=int, default=1000, help='forecast samples')
+    p.add_argument('--dose-scatter', type=float, default=0.5,
+                   help='flight-to-flight lognormal dose factor sd of log (default 0.5)')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--plot', help='write a PNG: measurements, prior, posterior, forecast')
+    p = sub.add_parser('wash-plan', parents=[common],
+                       help='wash interval minimising cost per flight for an airport')
+    p.set_defaults(func=cmd_wash_plan)
+    p.add_argument('--airport', required=True)
+    p.add_argument('--economics', help='wash economics YAML (default config/wash_economics.yaml)')
+    p.add_argument('--flights-per-year', type=int, default=None,
+                   help='annual flights (default from the economics file)')
+    p.add_argument('--max-interval', type=int, default=3000)
+    p.add_argument('--plot', help='write a PNG of cost per flight vs interval')
+

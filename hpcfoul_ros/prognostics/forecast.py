@@ -1,0 +1,175 @@
+"""Forecast of flights to the wash threshold, with bounds, on the vectorised kernel.
+
+Uncertainty comes from three sources, all seeded:
+
+- the posterior of the engine's state (samples of the 9 states from the estimator);
+- the exposure random walk: ``log_exposure`` keeps walking after every flight with
+  the model's process noise (as ProgPy's MonteCarlo applies it);
+- exposure scatter: every future flight's dose is the nominal dose times a
+  lognormal factor ``exp(s*eps - s**2/2)`` (mean 1, so the nominal dose stays the
+  mean dose), independent flight to flight (:data:`DEFAULT_DOSE_SCATTER_SD`).
+
+:func:`forecast_cycles` advances all (engine, sample) rows together, one kernel
+pass per flight, and drops rows as they cross the threshold.
+:func:`progpy_forecast` runs ProgPy's ``MonteCarlo`` predictor on the same model
+and the same three sources (the reference the vectorised path is tested against).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..core.drivers.fleet import FleetKernel
+from ..core.errors import check_range
+from .engine_model import HpcFoulingPrognosticsModel
+
+__all__ = ['DEFAULT_DOSE_SCATTER_SD', 'DEFAULT_MAX_FLIGHTS', 'ScatteredLoading', 'dose_factors',
+           'forecast_cycles', 'progpy_forecast', 'quantiles']
+
+# Flight-to-flight lognormal dose factor, sd of its log [-]. Assumption with a basis:
+# column aerosol optical depth at a site is close to lognormal day to day with a
+# geometric sd of about 1.5-2 (O'Neill et al. 2000, Geophys. Res. Lett. 27, AERONET
+# multi-site statistics), i.e. sd of the log 0.4-0.7; 0.5 is the middle. Along a
+# flight the dose integrates over the 0-6 km column and two airports, which can only
+# narrow the spread, so 0.5 is on the wide side. Range 0.3-0.8 (docs/prognostics.md).
+DEFAULT_DOSE_SCATTER_SD = 0.5
+DEFAULT_MAX_FLIGHTS = 100_000
+_BLOCK = 65536
+
+
+def dose_factors(rng: np.random.Generator, sd: float, n: int) -> np.ndarray:
+    """n lognormal dose factors exp(sd*eps - sd**2/2) (mean 1) [-]."""
+    if sd == 0.0:
+        return np.ones(n)
+    return np.exp(sd * rng.standard_normal(n) - 0.5 * sd * sd)
+
+
+def forecast_cycles(kernel: FleetKernel, states: np.ndarray, future_dose_kg: float,
+                    threshold_delta_eta: float, walk_sd: float, scatter_sd: float,
+                    rng: np.random.Generator, max_flights: int = DEFAULT_MAX_FLIGHTS,
+                    ) -> np.ndarray:
+    """Flights until ``delta_eta <= -threshold`` for every row of ``states``.
+
+    Parameters
+    ----------
+    kernel : FleetKernel
+        The in-place Layers 2-4 kernel.
+    states : numpy.ndarray
+        Shape (R, 9): per-blade stator (4), rotor (4) masses [kg] and log_exposure [-].
+    future_dose_kg : float
+        Nominal dose of every future flight [kg].
+    threshold_delta_eta : float
+        Loss at which a wash is due [-].
+    walk_sd, scatter_sd : float
+        Random-walk sd of log_exposure per flight and lognormal dose-factor sd [-].
+    rng : numpy.random.Generator
+        Source of the walk and scatter draws.
+    max_flights : int
+        Horizon; rows not crossing by then get ``inf``.
+
+    Returns
+    -------
+    numpy.ndarray
+        (R,) flights from now (0 if already at the threshold; ``inf`` if never).
+    """
+    dose = check_range('future_dose_kg', future_dose_kg, 0.0)
+    thr = check_range('threshold_delta_eta', threshold_delta_eta, 0.0, 1.0,
+                      low_inclusive=False)
+    walk = check_range('walk_sd', walk_sd, 0.0, 1.0)
+    scat = check_range('scatter_sd', scatter_sd, 0.0, 3.0)
+    states = np.asarray(states, float)
+    out = np.full(states.shape[0], math.inf)
+    for lo in range(0, states.shape[0], _BLOCK):
+        block = states[lo:lo + _BLOCK]
+        out[lo:lo + block.shape[0]] = _forecast_block(kernel, block, dose, thr, walk, scat,
+                                                      rng, int(max_flights))
+    return out
+
+
+def _forecast_block(kernel: FleetKernel, states: np.ndarray, dose: float, thr: float,
+                    walk: float, scat: float, rng: np.random.Generator, max_flights: int,
+                    ) -> np.ndarray:
+    n = states.shape[0]
+    s = np.ascontiguousarray(states[:, :4].T)
+    r = np.ascontiguousarray(states[:, 4:8].T)
+    le = states[:, 8].copy()
+    idx = np.arange(n)
+    out = np.full(n, math.inf)
+    eta = np.empty(n)
+    limit = kernel.eta_clean - thr  # crossed when eta_hpc <= eta_clean - thr
+    kernel.performance(s, r, eta)
+    done = eta <= limit
+    out[done] = 0.0
+    keep = ~done
+    s, r, le, idx, eta = s[:, keep], r[:, keep], le[keep], idx[keep], eta[keep]
+    if dose == 0.0:
+        return out
+    for k in range(1, max_flights + 1):
+        if idx.size == 0:
+            break
+        m = idx.size
+        d = dose * dose_factors(rng, scat, m) * np.exp(le)
+        kernel.deposition(s, r, d)
+        if walk:
+            le += walk * rng.standard_normal(m)
+        kernel.performance(s, r, eta)
+        hit = eta <= limit
+        if hit.any():
+            out[idx[hit]] = float(k)
+            keep = ~hit
+            s, r = np.ascontiguousarray(s[:, keep]), np.ascontiguousarray(r[:, keep])
+            le, idx, eta = le[keep], idx[keep], eta[keep]
+    return out
+
+
+def quantiles(cycles: np.ndarray, q: tuple[float, ...] = (0.05, 0.5, 0.95)) -> list[float]:
+    """Quantiles of forecast cycles (``inf`` rows count as beyond the horizon)."""
+    c = np.asarray(cycles, float)
+    return [float(np.quantile(c, p, method='inverted_cdf')) for p in q]
+
+
+class ScatteredLoading:
+    """ProgPy future-loading function: nominal dose times a seeded lognormal factor."""
+
+    def __init__(self, model: HpcFoulingPrognosticsModel, dose_kg: float, scatter_sd: float,
+                 seed: int) -> None:
+        self.model = model
+        self.dose_kg = check_range('dose_kg', dose_kg, 0.0)
+        self.scatter_sd = check_range('scatter_sd', scatter_sd, 0.0, 3.0)
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, t: float, x: Any = None) -> Any:
+        f = dose_factors(self.rng, self.scatter_sd, 1)[0]
+        return self.model.InputContainer({'dose_kg': self.dose_kg * f})
+
+
+def progpy_forecast(model: HpcFoulingPrognosticsModel, states: np.ndarray,
+                    future_dose_kg: float, scatter_sd: float, seed: int,
+                    horizon: float = DEFAULT_MAX_FLIGHTS,
+                    loading: Callable[[float, Any], Any] | None = None) -> np.ndarray:
+    """Flights to ``wash_due`` per state sample with ProgPy's MonteCarlo predictor.
+
+    ``model``'s process noise supplies the exposure random walk (ProgPy draws it
+    from numpy's global generator, seeded here with ``seed``).
+    """
+    import warnings
+
+    from progpy.predictors import MonteCarlo
+    from progpy.uncertain_data import UnweightedSamples
+
+    states = np.asarray(states, float)
+    np.random.seed(int(seed))
+    samples = UnweightedSamples([model.StateContainer(row[:, None]) for row in states],
+                                _type=model.StateContainer)
+    load = loading or ScatteredLoading(model, future_dose_kg, scatter_sd, seed + 1)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        mc = MonteCarlo(model)
+        res = mc.predict(samples, load, dt=1.0, save_freq=1e99, horizon=horizon,
+                         n_samples=len(states))
+    toe = [t.get('wash_due') for t in res.time_of_event]
+    return np.array([math.inf if t is None else float(t) for t in toe])

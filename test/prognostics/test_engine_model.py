@@ -1,0 +1,159 @@
+"""The ProgPy model of one engine on the core kernel (issue 11 item 1, DESIGN.md s.8)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from filterpy.monte_carlo import systematic_resample
+from progpy.predictors import MonteCarlo
+from progpy.state_estimators import ParticleFilter, UnscentedKalmanFilter
+from progpy.uncertain_data import MultivariateNormalDist
+
+from hpcfoul_ros.cli import chain_table
+from hpcfoul_ros.core.drivers.model import MG, HpcFoulingModel
+from hpcfoul_ros.core.errors import HpcFoulError
+from hpcfoul_ros.prognostics.engine_model import MASS_STATES, HpcFoulingPrognosticsModel
+
+# DESIGN.md s.4: the RAK dose set that reproduces the paper's milestones [mg].
+RAK = {'DJF': 188.0, 'MAM': 600.0, 'JJA': 1012.0, 'SON': 420.0}
+
+
+@pytest.fixture(scope='module')
+def model():
+    return HpcFoulingPrognosticsModel(process_noise=0.0, measurement_noise=0.0)
+
+
+def _doses(n=1200, seed=4):
+    rng = np.random.default_rng(seed)
+    return rng.choice(list(RAK.values()), size=n) * rng.lognormal(0.0, 0.5, size=n)
+
+
+def test_interface_names(model):
+    assert model.inputs == ['dose_kg']
+    assert model.states == [*MASS_STATES, 'log_exposure']
+    assert model.outputs == ['delta_eta'] and model.events == ['wash_due']
+
+
+def test_deterministic_trajectory_equals_chain(model):
+    # DESIGN.md s.8 / issue 11: same doses -> same delta_eta as `hpcfoul chain` (1e-12).
+    doses = _doses()
+
+    def load(t, x=None):
+        return model.InputContainer({'dose_kg': doses[min(int(t), doses.size - 1)] * MG})
+
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        res = model.simulate_to(doses.size, load, dt=1.0, save_freq=1.0,
+                                x=model.initial_state())
+    de = np.array([z['delta_eta'] for z in res.outputs])[1:]
+    ref = chain_table(model.kernel.chain, doses)
+    assert de.size == doses.size
+    np.testing.assert_allclose(de, ref['delta_eta'], rtol=0, atol=1e-12)
+    last = res.states[-1]
+    for j in range(4):
+        assert abs(last[f'stator_kg_{j + 1}'] - ref[f'stator_mg_{j + 1}'][-1] * MG) <= 1e-15
+        assert abs(last[f'rotor_kg_{j + 1}'] - ref[f'rotor_mg_{j + 1}'][-1] * MG) <= 1e-15
+
+
+def test_simulate_to_threshold_stops_at_wash_due(model):
+    dose = RAK['JJA'] * MG
+
+    def load(t, x=None):
+        return model.InputContainer({'dose_kg': dose})
+
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        res = model.simulate_to_threshold(load, dt=1.0, save_freq=1.0, x=model.initial_state())
+    de = np.array([z['delta_eta'] for z in res.outputs])
+    assert de[-1] <= -model['wash_threshold_delta_eta'] < de[-2]
+    ref = chain_table(model.kernel.chain, np.full(len(res.times) - 1, RAK['JJA']))
+    n_ref = int(np.argmax(ref['delta_eta'] <= -0.0025)) + 1
+    assert res.times[-1] == n_ref
+
+
+def test_exposure_multiplies_the_dose(model):
+    x = model.initial_state(log_exposure=np.log(1.7))
+    u = model.InputContainer({'dose_kg': 500 * MG})
+    a = model.next_state(x, u, 1.0)
+    b = model.next_state(model.initial_state(), model.InputContainer({'dose_kg': 850 * MG}), 1.0)
+    np.testing.assert_allclose(a.matrix[:8], b.matrix[:8], rtol=1e-14)
+    assert a['log_exposure'] == pytest.approx(np.log(1.7))
+
+
+def test_vectorised_rows_equal_single_rows(model):
+    rng = np.random.default_rng(0)
+    rows = np.zeros((9, 5))
+    rows[8] = rng.normal(0, 0.4, 5)
+    x = model.StateContainer(rows)
+    u = model.InputContainer({'dose_kg': 700 * MG})
+    for _ in range(30):
+        x = model.next_state(x, u, 1.0)
+    out = model.output(x)['delta_eta']
+    for i in range(5):
+        xi = model.StateContainer(rows[:, i:i + 1].copy())
+        for _ in range(30):
+            xi = model.next_state(xi, u, 1.0)
+        assert np.array_equal(xi.matrix[:, 0], x.matrix[:, i])
+        assert model.output(xi)['delta_eta'] == out[i]
+
+
+def test_wash_is_the_node_rule(model):
+    eng = HpcFoulingModel()
+    for _ in range(200):
+        eng.advance(600.0)
+    x = model.initial_state(eng.state.stator_kg, eng.state.rotor_kg, 0.3)
+    eng.wash(0.8)
+    y = model.wash(x, 0.8)
+    np.testing.assert_allclose(y.matrix[:8, 0], eng.state.stator_kg + eng.state.rotor_kg,
+                               rtol=1e-15)
+    assert y['log_exposure'] == 0.3
+    a = model.wash_matrix(0.8)
+    np.testing.assert_allclose(a @ x.matrix[:, 0], y.matrix[:, 0], rtol=1e-15)
+    with pytest.raises(HpcFoulError, match='wash_recovery_fraction'):
+        model.wash(x, 1.5)
+
+
+def test_bad_dt_and_threshold_refused(model):
+    x = model.initial_state()
+    u = model.InputContainer({'dose_kg': 1e-4})
+    with pytest.raises(HpcFoulError, match='dt'):
+        model.next_state(x, u, 0.5)
+    with pytest.raises(HpcFoulError, match='wash_threshold_delta_eta'):
+        HpcFoulingPrognosticsModel(wash_threshold_delta_eta=0.004)  # above the asymptote
+
+
+def _prior(m):
+    mean = np.zeros(9)
+    cov = np.diag([1e-20] * 8 + [0.25])
+    return MultivariateNormalDist(m.states, mean, cov)
+
+
+def test_runs_unchanged_under_progpy_estimators_and_predictor():
+    # ProgPy's own UKF, PF and MonteCarlo, called as their docs show.
+    m = HpcFoulingPrognosticsModel()
+    u = m.InputContainer({'dose_kg': 800 * MG})
+    truth = m.initial_state(log_exposure=np.log(1.5))
+    np.random.seed(3)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        ukf = UnscentedKalmanFilter(m, _prior(m), Q=np.diag([1e-20] * 8 + [4e-6]),
+                                    R=np.array([[1e-6]]), alpha=1.0, beta=2.0, kappa=0.0,
+                                    t0=0.0, dt=1.0)
+        pf = ParticleFilter(m, _prior(m), num_particles=300, t0=0.0, dt=1.0,
+                            measurement_noise={'delta_eta': 1e-3},
+                            resample_fcn=systematic_resample)
+        for k in range(1, 151):
+            truth = m.next_state(truth, u, 1.0)
+            z = m.OutputContainer({'delta_eta': m.output(truth)['delta_eta']
+                                   + 1e-3 * np.random.standard_normal()})
+            ukf.estimate(float(k), u, z)
+            pf.estimate(float(k), u, z)
+        mc = MonteCarlo(m)
+        pred = mc.predict(ukf.x, lambda t, x=None: u, n_samples=20, dt=1.0, save_freq=1e9,
+                          t0=150.0)
+    for est in (ukf.x.mean['log_exposure'], pf.x.mean['log_exposure']):
+        assert abs(np.exp(est) / 1.5 - 1) < 0.3
+    toe = [t['wash_due'] for t in pred.time_of_event]
+    assert all(t is not None and t > 150 for t in toe)
