@@ -5,8 +5,11 @@ What lives here (one concern per module; only the names below are the API):
 - :mod:`.cdr` -- CDR encode/decode of std_msgs String/Float64/Float32;
 - :mod:`.mcap_reader` -- MCAP structure (:class:`McapFile`, :class:`Segment`) and
   per-chunk access; :mod:`.layout` -- which files make up a bag;
-- :mod:`.reader` -- :func:`iter_bag_samples`, :func:`check_bag`, :func:`bag_topics`
-  (the MCAP fast path; :mod:`.rosbags_reader` for sqlite3/file-compressed bags);
+- :mod:`.reader` -- :func:`open_bag` (-> :class:`FlightBag`), :func:`iter_bag_samples`,
+  :func:`check_bag`, :func:`bag_topics` (the MCAP fast path; :mod:`.rosbags_reader`
+  for sqlite3/file-compressed bags);
+- :mod:`.salvage` -- ``open_bag(path, salvage=True)``: a cut-off MCAP up to its last
+  complete, verifiable chunk, with a :class:`SalvageReport`;
 - :mod:`.raw` -- raw ``(topic, type, t, cdr)`` streams for ``bag_player``;
 - :mod:`.identity` -- :func:`bag_identity`, :class:`ReplayCursor` (resume rule);
 - :mod:`.writer` -- :class:`FlightBagWriter`, :func:`single_mcap`, Jazzy definitions;
@@ -27,8 +30,9 @@ from .cdr import encode_float32, encode_float64, encode_string
 from .identity import ReplayCursor, bag_identity
 from .mcap_reader import McapFile, Segment
 from .raw import bag_topic_types, iter_raw_messages
-from .reader import bag_topics, check_bag, iter_bag_samples
+from .reader import FlightBag, bag_topics, check_bag, iter_bag_samples, open_bag
 from .recorder import OutputRecorder
+from .salvage import SalvageReport
 from .topics import DEFAULT_TOPIC_MAP, LOGICAL_TOPICS, REQUIRED_TOPICS, TOPIC_TYPES, BagTopic
 from .writer import BagWriter, FlightBagWriter, jazzy_msgdef, qos_profile, single_mcap
 
@@ -41,10 +45,12 @@ __all__ = [
     'BagOSError',
     'BagTopic',
     'BagWriter',
+    'FlightBag',
     'FlightBagWriter',
     'McapFile',
     'OutputRecorder',
     'ReplayCursor',
+    'SalvageReport',
     'Segment',
     'bag_identity',
     'bag_topic_types',
@@ -56,6 +62,7 @@ __all__ = [
     'iter_bag_samples',
     'iter_raw_messages',
     'jazzy_msgdef',
+    'open_bag',
     'qos_profile',
     'single_mcap',
 ]

@@ -25,6 +25,7 @@ from ..core.errors import BagError, BagOSError
 __all__ = [
     'MCAP_MAGIC',
     'MESSAGE_HEADER',
+    'OPCODE_NAMES',
     'RECORD_HEADER',
     'McapFile',
     'Segment',
@@ -46,6 +47,11 @@ _U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 1, 2, 3, 4, 5, 6
 _OP_STATISTICS, _OP_DATA_END = 0x0B, 0x0F
+#: Opcode -> record name (for messages).
+OPCODE_NAMES = {1: 'header', 2: 'footer', 3: 'schema', 4: 'channel', 5: 'message', 6: 'chunk',
+                7: 'message index', 8: 'chunk index', 9: 'attachment', 0x0A: 'attachment index',
+                0x0B: 'statistics', 0x0C: 'metadata', 0x0D: 'metadata index',
+                0x0E: 'summary offset', 0x0F: 'data end'}
 
 
 @dataclass
@@ -95,6 +101,9 @@ class McapFile:
     ----------
     path : Path
         The ``.mcap`` file. It must end with a footer and the closing magic.
+    scan : bool
+        False: leave the structure empty for a caller to fill (the salvage walk of
+        :mod:`.salvage`, which accepts files without a footer).
 
     Attributes
     ----------
@@ -119,7 +128,7 @@ class McapFile:
         Not MCAP, truncated (no footer), or a record overruns the file.
     """
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, *, scan: bool = True) -> None:
         self.path = Path(path)
         self.schemas: dict[int, tuple[str, str]] = {}
         self.channels: dict[int, tuple[str, int, str]] = {}
@@ -127,7 +136,8 @@ class McapFile:
         self.message_count: int | None = None
         self.channel_counts: dict[int, int] = {}
         self.has_summary = False
-        self._scan()
+        if scan:
+            self._scan()
 
     def corrupt(self, what: str) -> BagError:
         """The error for a corrupt record of this file."""
@@ -184,7 +194,7 @@ class McapFile:
                                              pos - run_start, 0, run_t0, run_t1))
                 run_start = None
             if op == _OP_CHUNK:
-                self.segments.append(self._chunk_segment(data, pos, body, end))
+                self.segments.append(self.chunk_segment(data, pos, body, end))
             elif op in (_OP_SCHEMA, _OP_CHANNEL):
                 self.definition(op, data, body, end)
             elif op == _OP_DATA_END:
@@ -197,7 +207,8 @@ class McapFile:
             self.has_summary = True
             self._summary(data, summary_start, foot)
 
-    def _chunk_segment(self, data: Any, pos: int, body: int, end: int) -> Segment:
+    def chunk_segment(self, data: Any, pos: int, body: int, end: int) -> Segment:
+        """The :class:`Segment` of the chunk record at ``pos`` (body ``body:end``)."""
         t0, t1, usize, crc = _CHUNK.unpack_from(data, body)
         clen = _U32.unpack_from(data, body + 28)[0]
         if body + 40 + clen > end:

@@ -19,6 +19,7 @@ from typing import Any
 
 from ..core.errors import BagError, BagOSError
 from .cdr import CDR_LE, F32_LE, F64_LE, KIND_FLOAT32, KIND_FLOAT64, STR_LE, decode_payload
+from .identity import bag_identity, files_identity
 from .layout import BagFiles, resolve_bag
 from .mcap_reader import (
     MESSAGE_HEADER,
@@ -29,21 +30,28 @@ from .mcap_reader import (
     read_segment,
 )
 from .rosbags_reader import rosbags_samples
+from .salvage import SalvageReport, merge_salvage, salvage_mcap
 from .topics import DEFAULT_TOPIC_MAP, BagTopic, check_topics
 
-__all__ = ['bag_topics', 'check_bag', 'iter_bag_samples', 'mcap_structures', 'segment_items']
+__all__ = ['FlightBag', 'bag_topics', 'check_bag', 'iter_bag_samples', 'mcap_structures',
+           'open_bag', 'segment_items']
 
 
 def mcap_structures(bag: BagFiles) -> tuple[list[McapFile], dict[str, tuple[str, str]]]:
     """Structure of each MCAP file of ``bag`` and its topics (name -> (type, encoding))."""
     structures = [McapFile(f) for f in bag.files]
-    found: dict[str, tuple[str, str]] = {}
     for mf in structures:
         if not mf.channels:
             mf.load_chunk_channels()
+    return structures, _found_topics(structures)
+
+
+def _found_topics(structures: list[McapFile]) -> dict[str, tuple[str, str]]:
+    found: dict[str, tuple[str, str]] = {}
+    for mf in structures:
         for topic, msgtype, enc in mf.topic_types().values():
             found.setdefault(topic, (msgtype, enc))
-    return structures, found
+    return found
 
 
 def segment_items(seg: Segment, buf: bytes, wanted: dict[int, tuple[str, int]],
@@ -174,8 +182,109 @@ def _mcap_samples(structures: list[McapFile], wanted_by_file: list[dict[int, tup
                            f'its statistics say {mf.message_count}')
 
 
+class FlightBag:
+    """A flight bag opened for replay: structure and topics checked, samples on demand.
+
+    Built by :func:`open_bag`; iterate it (or call :meth:`samples`) for the
+    ``(logical_topic, log_time_ns, value)`` samples, once.
+
+    Attributes
+    ----------
+    path : Path
+        The bag as given.
+    salvage : SalvageReport or None
+        With ``salvage=True``: what was recovered and what was lost; else None.
+    """
+
+    def __init__(self, bag: BagFiles, samples: Iterator[tuple[str, int, object]],
+                 message_count: int | None, salvage: SalvageReport | None) -> None:
+        self.path = bag.root
+        self.salvage = salvage
+        self._bag = bag
+        self._samples = samples
+        self._count = message_count
+
+    def samples(self) -> Iterator[tuple[str, int, object]]:
+        """The samples in log-time order (see :func:`iter_bag_samples`)."""
+        return self._samples
+
+    def __iter__(self) -> Iterator[tuple[str, int, object]]:
+        return self._samples
+
+    def identity(self) -> dict[str, Any]:
+        """:func:`~.identity.bag_identity` of the bag; a salvaged cut-off bag's
+        ``message_count`` is the number of messages recovered."""
+        if self.salvage is not None and not self.salvage.complete:
+            return files_identity(self._bag, self.salvage.messages_recovered)
+        return bag_identity(self.path)
+
+
+def open_bag(path: str | os.PathLike[str], topic_map: Mapping[str, str] | None = None,
+             *, check: bool = True, salvage: bool = False) -> FlightBag:
+    """Open a flight bag for replay; the API the replay driver, CLI and node use.
+
+    Parameters
+    ----------
+    path : path-like
+        rosbag2 directory (``metadata.yaml`` + storage) or a single ``.mcap`` file.
+    topic_map : mapping, optional
+        Bag topic name -> logical topic (flight_phase, altitude, n1, mach, airport);
+        default: each logical topic under its own name. Leading ``/`` are ignored.
+    check : bool
+        Check every chunk before the first sample (see :func:`iter_bag_samples`).
+    salvage : bool
+        Accept a cut-off MCAP recording (no footer or summary, e.g. after a power
+        loss; a rosbag2 directory or a single file): replay it up to its last
+        complete, verifiable chunk (:mod:`.salvage`: record framing, decompression,
+        CRC when present) and report in :attr:`FlightBag.salvage` how many messages
+        and what log-time span were recovered and what was lost. The kept part is a
+        prefix of the recording. Without it such a bag is refused (:class:`BagError`,
+        ``truncated MCAP``). MCAP storage only.
+
+    Raises
+    ------
+    BagOSError, BagError
+        As :func:`iter_bag_samples`; with ``salvage``, also when nothing can be
+        salvaged (no channel definition or required topic before the cut).
+    """
+    topic_map = DEFAULT_TOPIC_MAP if topic_map is None else topic_map
+    bag = resolve_bag(path)
+    if not bag.fast:
+        if salvage:
+            raise BagError(f'bag {bag.root}: salvage reads MCAP storage only (this bag is '
+                           f'{bag.storage}, compression '
+                           f'{(bag.metadata or {}).get("compression_mode") or "none"})')
+        return FlightBag(bag, rosbags_samples(bag, topic_map), None, None)
+    report = None
+    if salvage:
+        walked = [salvage_mcap(f) for f in bag.files]
+        report = merge_salvage(bag.root, [w[1] for w in walked])
+        structures = [w[0] for w in walked]
+        found = _found_topics(structures)
+        if not found:
+            raise BagError(f'bag {bag.root}: nothing to salvage: no channel is defined before '
+                           f'the cut ({report.reason})')
+        check = False  # every kept chunk was verified by the salvage walk
+    else:
+        structures, found = mcap_structures(bag)
+    try:
+        wanted = check_topics(bag.root, found, topic_map)
+    except BagError as err:
+        if report is None:
+            raise
+        raise BagError(f'{err} (salvage: {report.summary()})') from err
+    per_file = [{cid: wanted[topic] for cid, (topic, _t, _e) in mf.topic_types().items()
+                 if topic in wanted} for mf in structures]
+    if check:
+        for mf in structures:
+            check_framing(mf)
+    count = None if report is None else report.messages_recovered
+    return FlightBag(bag, _mcap_samples(structures, per_file), count, report)
+
+
 def iter_bag_samples(path: str | os.PathLike[str], topic_map: Mapping[str, str] | None = None,
-                     *, check: bool = True) -> Iterator[tuple[str, int, object]]:
+                     *, check: bool = True, salvage: bool = False,
+                     ) -> Iterator[tuple[str, int, object]]:
     """Samples of a flight bag as ``(logical_topic, log_time_ns, value)`` in log-time order.
 
     Parameters
@@ -190,6 +299,9 @@ def iter_bag_samples(path: str | os.PathLike[str], topic_map: Mapping[str, str] 
         and the message count against the MCAP statistics), as :func:`check_bag`, so
         corruption deep in the file is raised before anything was consumed. Costs
         about a quarter of a replay; ``False`` defers each chunk's check to its turn.
+    salvage : bool
+        Replay a cut-off MCAP up to its last complete, verifiable chunk (see
+        :func:`open_bag`, which also returns the salvage report).
 
     Yields
     ------
@@ -208,18 +320,7 @@ def iter_bag_samples(path: str | os.PathLike[str], topic_map: Mapping[str, str] 
         when that chunk is reached). A payload that decodes to nonsense without
         breaking the framing (e.g. an invalid UTF-8 string) is raised when reached.
     """
-    topic_map = DEFAULT_TOPIC_MAP if topic_map is None else topic_map
-    bag = resolve_bag(path)
-    if not bag.fast:
-        return rosbags_samples(bag, topic_map)
-    structures, found = mcap_structures(bag)
-    wanted = check_topics(bag.root, found, topic_map)
-    per_file = [{cid: wanted[topic] for cid, (topic, _t, _e) in mf.topic_types().items()
-                 if topic in wanted} for mf in structures]
-    if check:
-        for mf in structures:
-            check_framing(mf)
-    return _mcap_samples(structures, per_file)
+    return open_bag(path, topic_map, check=check, salvage=salvage).samples()
 
 
 def check_bag(path: str | os.PathLike[str], topic_map: Mapping[str, str] | None = None,
