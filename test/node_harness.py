@@ -127,6 +127,7 @@ class Probe:
         self._clients: dict[tuple[str, type], Any] = {}
         self._matched: dict[Any, list[int]] = {}  # publisher -> [total matches so far]
         self._error: BaseException | None = None
+        self._drivers: list[Any] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -253,22 +254,27 @@ class Probe:
                              s['received'] > t0 and s, timeout, f'fresh {name!r}')
 
     def publisher_node(self, namespace: str = '') -> Any:
-        """A driver node, spun with the probe (so its publishers' match events arrive)."""
+        """A driver node, spun with the probe (so its publishers' match events arrive) and
+        destroyed by :meth:`close` (not before: the spin thread may be waiting on it)."""
         node = rclpy.create_node('driver', namespace=namespace or None, context=self.context)
         self.executor.add_node(node)
+        self._drivers.append(node)
         return node
 
-    def input_publishers(self, driver: Any, qos: Any = None) -> dict[str, Any]:
-        """The node's input publishers on ``driver`` (the topics and types of
+    def input_publishers(self, driver: Any, qos: Any = None,
+                         topics: dict[str, type] | None = None) -> dict[str, Any]:
+        """The node's input publishers on ``driver`` (by default the topics and types of
         ``flight_publisher.publish_samples``; pass them to it as ``publishers``), each
         counting the subscriptions it matched (see :meth:`wait_matched`)."""
         from rclpy.event_handler import PublisherEventCallbacks
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Float32, Float64, String
 
+        if topics is None:
+            topics = {'flight_phase': String, 'altitude': Float64, 'mach': Float32,
+                      'n1': Float32, '/clock': Clock}
         pubs = {}
-        for topic, cls in (('flight_phase', String), ('altitude', Float64), ('mach', Float32),
-                           ('n1', Float32), ('/clock', Clock)):
+        for topic, cls in topics.items():
             cell = [0]
 
             def on_matched(info, cell=cell) -> None:
@@ -359,6 +365,8 @@ class Probe:
         self._stop.set()
         self._thread.join(deadline(5.0))
         self.executor.shutdown(timeout_sec=1.0)
+        for node in self._drivers:
+            node.destroy_node()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
 

@@ -30,7 +30,7 @@ def bench():
     return mod
 
 
-def test_baseline_loop_equals_core_on_a_few_engines(bench):
+def test_consistency_baseline_loop_vs_core_on_a_few_engines(bench):
     engine = default_engine()
     doses, _ = bench.random_seasonal_doses(engine, 3, 400, seed=3)
     doses = doses.T.copy()  # (E, N) [kg]

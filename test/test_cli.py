@@ -46,7 +46,7 @@ def test_baseline_json(capsys):
     assert len(pis) == 9
 
 
-def test_chain_csv_output_matches_core(tmp_path, capsys):
+def test_consistency_chain_csv_output_vs_core(tmp_path, capsys):
     doses = [0.0, 250.0, 1012.0, 1e7, 188.0]
     src = tmp_path / 'doses.csv'
     src.write_text('dose_mg\n' + '\n'.join(map(repr, doses)) + '\n')

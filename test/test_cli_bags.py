@@ -74,7 +74,7 @@ def test_make_bag_errors(capsys, tmp_path):
     assert code == 2 and 'exists already' in err
 
 
-def test_replay_keys_and_dose_equals_hpcfoul_dose(capsys, rak_bag):
+def test_consistency_replay_keys_and_dose_vs_hpcfoul_dose(capsys, rak_bag):
     code, rep, _ = run(capsys, 'replay', str(rak_bag), '--json')
     assert code == 0
     assert REPLAY_KEYS <= set(rep)
@@ -94,7 +94,7 @@ def test_replay_keys_and_dose_equals_hpcfoul_dose(capsys, rak_bag):
     assert rep['in_flight_dose_mg'] == pytest.approx(dose['phases']['taxi_in'], rel=1e-8)
 
 
-def test_replay_matches_chain(capsys, rak_bag, tmp_path):
+def test_consistency_replay_vs_chain(capsys, rak_bag, tmp_path):
     # The replayed deposition equals `hpcfoul chain` on the replayed per-flight doses.
     code, rep, _ = run(capsys, 'replay', str(rak_bag), '--json')
     csv = tmp_path / 'doses.csv'
@@ -109,7 +109,7 @@ def test_replay_matches_chain(capsys, rak_bag, tmp_path):
     assert rep['eta_hpc'] == pytest.approx(chain['eta_hpc'], rel=1e-12)
 
 
-def test_single_mcap_replays_the_same(capsys, tmp_path, rak_bag):
+def test_consistency_single_mcap_vs_bag_directory(capsys, tmp_path, rak_bag):
     out = tmp_path / 'rak3.mcap'
     assert main(['make-bag', '--airport', 'RAK', '--start', '2026-07-01T05:00:00Z',
                  '--flights', '3', '--out', str(out), '--single-mcap']) == 0

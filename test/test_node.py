@@ -158,7 +158,7 @@ def drive(probe, samples, hw='eng_a', namespace='', rate=100.0, base=0, qos=None
 
 # --------------------------------------------------------------------------- tests
 @pytest.mark.parametrize('graph', [11], indirect=True, ids=['domain11'])
-def test_full_rak_jja_return_flight_matches_core(graph, tmp_path):
+def test_consistency_node_vs_core_full_rak_jja_return_flight(graph, tmp_path):
     probe, nodes, domain = graph
     start(probe, nodes, tmp_path, domain, base_params(tmp_path))
     ctt0 = num(probe, 'eng_a', EFF, 'cycles_to_threshold')

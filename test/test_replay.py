@@ -68,7 +68,7 @@ def rak_bag(tmp_path_factory):
     return write_flight_bag(streams(3), tmp_path_factory.mktemp('bags') / 'rak3')
 
 
-def test_node_replay_equals_offline(tmp_path, rak_bag):
+def test_consistency_node_replay_vs_offline(tmp_path, rak_bag):
     node_state, cli_state = tmp_path / 'node.json', tmp_path / 'cli.json'
     out = tmp_path / 'output'
     res = node_replay(rak_bag, node_state, 25, record_output=str(out))
@@ -111,7 +111,7 @@ def test_node_replay_single_mcap(tmp_path, rak_bag):
             == tracker_of(tmp_path / 'c.json')['engine_state'])
 
 
-def test_rosbags_writer_bag_replays_same(tmp_path, rak_bag):
+def test_consistency_rosbags_writer_bag_replays_same(tmp_path, rak_bag):
     # A bag written by rosbags' own Writer (typestore serialisation, absolute topic
     # names as ros2 bag record stores them), not by the project's writer.
     s = streams(3)

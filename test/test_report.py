@@ -64,7 +64,7 @@ def test_every_figure_is_a_valid_png(report):
     assert img.ndim == 3 and img.shape[0] > 100
 
 
-def test_fig6_equals_milestones_cli(report):
+def test_consistency_fig6_vs_milestones_cli(report):
     out, _ = report
     s = series(out, 'fig6')
     cli = cli_json('milestones', '--airport', 'RAK')
@@ -84,7 +84,7 @@ def test_fig6_equals_milestones_cli(report):
         assert min(windows) <= first <= max(windows), n
 
 
-def test_fig7_equals_dose_cli(report):
+def test_consistency_fig7_vs_dose_cli(report):
     out, _ = report
     s = series(out, 'fig7')
     for season in SEASONS:
@@ -119,7 +119,7 @@ def test_fig8_fig9_deposit_and_efficiency(report):
                                rtol=0, atol=1e-12)
 
 
-def test_fig10_equals_routes_cli(report):
+def test_consistency_fig10_vs_routes_cli(report):
     out, _ = report
     s = series(out, 'fig10')
     cli = cli_json('routes', '--airports', 'LPA', 'RAK', 'PEK')
@@ -129,7 +129,7 @@ def test_fig10_equals_routes_cli(report):
         assert s['airports']['PEK'][n] < s['airports']['RAK'][n] < s['airports']['LPA'][n]
 
 
-def test_fig11_equals_seasons_cli(report):
+def test_consistency_fig11_vs_seasons_cli(report):
     out, _ = report
     s = series(out, 'fig11')
     cli = cli_json('seasons', '--airport', 'RAK', '--cycles', '360')

@@ -89,7 +89,7 @@ def test_shipped_config_uses_table_posterior_ranges():
     assert set(cfg.milestone_targets) == {'N50', 'N75', 'N90'}  # Sec. 4.2
 
 
-def test_vectorised_model_equals_chain_model(setup):
+def test_consistency_vectorised_model_vs_chain_model(setup):
     """The per-parameter-set pass reproduces ChainModel + scenarios.annualised exactly."""
     engine, envs, profile, _ = setup
     other = cal.with_parameters(engine, {'chord_coverage': 0.15, 'span_coverage': 0.5,

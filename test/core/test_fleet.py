@@ -56,7 +56,7 @@ dose_values = st.one_of(st.just(0.0), st.floats(0.0, 3000.0), st.floats(1e6, 1e9
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.lists(dose_values, min_size=30, max_size=30), min_size=1, max_size=4))
-def test_fleet_equals_single_engine_advance(chain, doses):
+def test_consistency_fleet_vs_single_engine_advance(chain, doses):
     doses = np.array(doses)
     fleet = Fleet(doses.shape[0], chain=chain, history=True)
     fleet.run(doses * MG)
@@ -74,7 +74,7 @@ def test_fleet_equals_single_engine_advance(chain, doses):
         assert_allclose(fleet.exit_dose_kg[e], m.state.exit_dose_kg, rtol=RTOL)
 
 
-def test_fleet_equals_chain_run_on_random_seasonal_doses(chain):
+def test_consistency_fleet_vs_chain_run_on_random_seasonal_doses(chain):
     rng = np.random.default_rng(6)
     doses = rng.uniform(0.0, 1500.0, (64, 1500)) * rng.lognormal(0, 0.5, (64, 1500))
     doses[:, ::11] = 0.0
@@ -104,7 +104,7 @@ def test_mass_conservation_and_bounds(chain):
     assert np.all(fleet.stator_kg <= k.stator_saturation_kg * (1 + 1e-12))
 
 
-def test_streaming_milestones_equal_post_hoc(chain):
+def test_consistency_streaming_milestones_vs_post_hoc(chain):
     rng = np.random.default_rng(2)
     doses = rng.uniform(0.0, 2000.0, (40, 1500))
     doses[0, 5] = 1e9  # one flight saturates: every level crossed on cycle 6

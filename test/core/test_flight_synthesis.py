@@ -59,7 +59,7 @@ def test_one_flight_is_the_profile_sample():
     assert np.count_nonzero(np.asarray(ref.phase) == 'taxi_out') == env.taxi_out_s
 
 
-def test_stream_dose_equals_flight_dose():
+def test_consistency_stream_dose_vs_flight_dose():
     # Same samples, same hold rule as hpcfoul dose (core.dose.flight_dose).
     engine = default_engine()
     flow = SurrogateMassFlow(engine.mass_flow)

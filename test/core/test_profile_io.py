@@ -102,7 +102,7 @@ def rak():
     return default_environments()['RAK']
 
 
-def test_csv_profile_gives_the_yaml_dose(tmp_path, rak):
+def test_consistency_csv_profile_vs_yaml_dose(tmp_path, rak):
     """Issue 5: a CSV profile gives the same dose as the equivalent YAML profile."""
     path = tmp_path / 'rak.csv'
     write_csv(path, rak.heights_m, rak.concentration_kg_m3 / UG_M3)
@@ -124,7 +124,7 @@ def test_csv_all_season_profile(tmp_path):
 
 @pytest.mark.parametrize('density,geopotential,grid_points', [
     ('rho', False, 1), ('pt', True, 1), ('rho', False, 2)])
-def test_cams_netcdf_gives_the_yaml_dose(tmp_path, rak, density, geopotential, grid_points):
+def test_consistency_cams_netcdf_vs_yaml_dose(tmp_path, rak, density, geopotential, grid_points):
     """Issue 5: a CAMS-style NetCDF (bins x density on levels) gives the YAML profile's dose."""
     path = tmp_path / 'cams.nc'
     write_cams(path, rak.heights_m, rak.concentration_kg_m3 / UG_M3, density=density,

@@ -94,7 +94,7 @@ def test_milestones_first_crossing_and_not_reached():
     assert milestones(d).tolist() == [[2, 3, 4, 5], [4, 0, 0, 0]]
 
 
-def test_cycles_to_threshold_bisection_equals_flight_by_flight(chain):
+def test_consistency_cycles_to_threshold_bisection_vs_flight_by_flight(chain):
     model = HpcFoulingModel(chain=chain)
     for _ in range(37):
         model.advance(450.0)

@@ -56,7 +56,7 @@ def feed(tr, stream):
 
 @pytest.mark.parametrize('airport', ['RAK', 'PEK', 'LPA', 'BCN'])
 @pytest.mark.parametrize('season', SEASONS)
-def test_profile_through_submit_equals_flight_dose(airport, season):
+def test_consistency_profile_through_submit_vs_flight_dose(airport, season):
     # DESIGN.md s.5: one integration rule for the node and core.dose.flight_dose.
     fd = flight_dose(ENGINE, ENVS[airport], season, PROFILE, flow=FLOW)
     tr = tracker(airport=airport, season=season)
@@ -320,7 +320,7 @@ def test_wash_then_next_touchdown_continues_from_washed_state():
     assert_allclose(tr.result().rotor_mg, want.rotor_mg, rtol=1e-12)
 
 
-def test_cycles_to_threshold_matches_scenarios_and_decreases():
+def test_consistency_cycles_to_threshold_vs_scenarios_and_decreases():
     tr = tracker(season='JJA')
     ret = flight_dose(ENGINE, ENVS['RAK'], 'JJA', PROFILE, flow=FLOW).dose_mg
     assert tr.return_flight_dose_mg() == ret

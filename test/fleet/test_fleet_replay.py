@@ -26,7 +26,7 @@ def _fleet(tmp_path: Path, client, rows: list[dict], **kw):
     return run, out
 
 
-def test_equals_sequential_replay_per_engine(tmp_path, client, archive):
+def test_consistency_fleet_replay_vs_sequential_replay_per_engine(tmp_path, client, archive):
     # Manifest order is deliberately not time order: the fleet sorts each engine's bags.
     rows = [{'engine_serial': 'E1', 'bag': str(archive['rak2'])},
             {'engine_serial': 'E1', 'bag': str(archive['rak0'])},

@@ -260,7 +260,6 @@ def test_node_survives_10k_hostile_live_messages_and_counts_each_rejection(tmp_p
         assert node.alive(), node.log()
         assert 'Traceback' not in node.log()
     finally:
-        driver.destroy_node()
-        rc = node.stop()
+        rc = node.stop()  # the driver node goes with the probe
         probe.close()
     assert rc == 0, node.log()

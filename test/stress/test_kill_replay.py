@@ -16,12 +16,14 @@ import json
 import random
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
 import pytest
 
 from ._util import (
+    REPO,
     STRESS,
     check_mass_conservation,
     comparable,
@@ -32,10 +34,13 @@ from ._util import (
     run_node,
 )
 
+sys.path.insert(0, str(REPO / 'test'))
+from timing import deadline  # noqa: E402
+
 DOMAIN = 54  # issue 7 range 51-59
 FLIGHTS = 20 if not STRESS else 40
 KILLS = 10 if not STRESS else 30
-pytestmark = pytest.mark.timeout(900)
+pytestmark = pytest.mark.timeout(deadline(225))
 
 
 @pytest.fixture(scope='module')
@@ -64,28 +69,38 @@ def _cycles(state: Path) -> int:
     return json.loads(state.read_text())['tracker']['engine_state']['cycles']
 
 
-def kill_and_resume(cmd_for, env, state: Path, kills: int, span_s: float, seed: int,
-                    ) -> list[dict]:
+def kill_and_resume(cmd_for, env, state: Path, kills: int, seed: int) -> list[dict]:
     """Start ``cmd_for()`` and SIGKILL it, ``kills`` times, at seeded random points.
 
     The first kill falls at a random moment of start-up (before any checkpoint); each
     later one once the state file holds a seeded random cycle count (targets spread
-    over the whole bag) plus a random fraction of one flight's replay time, so it hits
-    the middle of a flight, between checkpoints.
+    over the whole bag, at most ``FLIGHTS - 2``) plus a seeded random fraction of one
+    flight's replay time *of this run* (the time between the two touchdowns it showed
+    last; none seen: no extra), so it hits the middle of a flight, between
+    checkpoints, however fast or loaded the machine is (issue 15 item 3: a fraction of
+    a reference run's wall span missed when the load changed between the runs).
     """
     rng = random.Random(seed)
-    per_flight = span_s / FLIGHTS
-    targets = sorted(rng.sample(range(1, FLIGHTS), kills - 1))
+    targets = sorted(rng.sample(range(1, FLIGHTS - 1), kills - 1))
     log = []
     for i in range(kills):
         target = 0 if i == 0 else targets[i - 1]
-        extra = rng.uniform(0.05, 1.0) if i == 0 else rng.uniform(0.0, per_flight)
+        fraction = rng.uniform(0.0, 1.0)
         proc = subprocess.Popen(cmd_for(), env=env, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.PIPE, text=True)
-        deadline = time.monotonic() + 120
-        while proc.poll() is None and _cycles(state) < target:
-            assert time.monotonic() < deadline, 'no progress'
-            time.sleep(0.01)
+        end = time.monotonic() + deadline(120)
+        seen = {}  # cycle count -> when the state file first showed it
+        while proc.poll() is None and (c := _cycles(state)) < target:
+            seen.setdefault(c, time.monotonic())
+            assert time.monotonic() < end, 'no progress'
+            time.sleep(0.005)
+        seen.setdefault(_cycles(state), time.monotonic())
+        if i == 0:
+            extra = rng.uniform(0.05, 1.0)  # start-up: nothing checkpointed yet
+        elif target - 1 in seen and target in seen:
+            extra = fraction * (seen[target] - seen[target - 1])
+        else:
+            extra = 0.0
         try:
             proc.wait(extra)
             finished = True
@@ -106,12 +121,10 @@ def kill_and_resume(cmd_for, env, state: Path, kills: int, span_s: float, seed: 
     return log
 
 
-def test_node_replay_killed_10_times_equals_one_uninterrupted_replay(bags, tmp_path):
+def test_consistency_node_replay_killed_10_times_vs_uninterrupted(bags, tmp_path):
     bag = bags['full']
     ref = tmp_path / 'ref.json'
-    t0 = time.monotonic()
     r = run_node(DOMAIN, node_params(ref, bag))
-    span = time.monotonic() - t0
     assert r.returncode == 0, r.stderr
     reference = state_of(ref)
     assert reference['tracker']['engine_state']['cycles'] == FLIGHTS
@@ -121,7 +134,7 @@ def test_node_replay_killed_10_times_equals_one_uninterrupted_replay(bags, tmp_p
     state = tmp_path / 'killed.json'
     env = ros_env(DOMAIN)
     log = kill_and_resume(lambda: node_cmd(node_params(state, bag)), env, state, KILLS,
-                          span, seed=2024)
+                          seed=2024)
     killed = [e for e in log if e['killed']]
     assert len(killed) >= KILLS // 2, log  # the kills really interrupted replays
     progress = [e['cycles'] for e in killed if e['cycles'] is not None]
@@ -156,12 +169,10 @@ def test_node_replay_of_partly_absorbed_bag_applies_only_what_is_new(bags, tmp_p
     assert state_of(state)['tracker'] == state_of(alone)['tracker']
 
 
-def test_cli_replay_killed_10_times_equals_one_uninterrupted_replay(bags, tmp_path):
+def test_consistency_cli_replay_killed_10_times_vs_uninterrupted(bags, tmp_path):
     bag = bags['full']
     ref = tmp_path / 'ref.json'
-    t0 = time.monotonic()
     r = hpcfoul('replay', str(bag), '--state-file', str(ref), '--json')
-    span = time.monotonic() - t0
     assert r.returncode == 0, r.stderr
     reference = state_of(ref)
     assert reference['tracker']['engine_state']['cycles'] == FLIGHTS
@@ -169,7 +180,7 @@ def test_cli_replay_killed_10_times_equals_one_uninterrupted_replay(bags, tmp_pa
     from ._util import HPCFOUL
 
     log = kill_and_resume(lambda: [*HPCFOUL, 'replay', str(bag), '--state-file', str(state)],
-                          None, state, KILLS, span, seed=7)
+                          None, state, KILLS, seed=7)
     assert sum(e['killed'] for e in log) >= KILLS // 2, log
     r = hpcfoul('replay', str(bag), '--state-file', str(state), '--json')
     assert r.returncode == 0, r.stderr

@@ -13,17 +13,22 @@ Checked over the whole run:
   the first its dose must repeat to 1e-9 relative from the first flight to the last;
   and the node's final state is bit-identical to the offline ``hpcfoul replay`` of the
   same bag (one core code path, DESIGN.md s.2);
-* memory flat: the node process's RSS, sampled while it replays, grows by less than
-  4 MiB (500 flights) / 16 MiB (5,000 flights) from a quarter of the run to the highest
-  sample of its last quarter
-  (the state keeps one small record per flight by design).
+* memory flat: the node process's RSS, sampled every 10 ms while it replays, grows by
+  less than 4 MiB (500 flights) / 16 MiB (5,000 flights) from the second quarter of
+  the samples to the last quarter, each quarter by its median (the state keeps one
+  small record per flight by design). Medians, not one early sample against the
+  highest late one, so that when the garbage collector runs cannot decide the result;
+  quarters of the samples, not of a wall-clock span, so a fast machine is no failure
+  (issue 15 item 3). A leak of even 100 bytes per sample is ~140 MB over 500 flights.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import statistics
 import subprocess
+import sys
 import time
 from collections import defaultdict
 
@@ -31,6 +36,7 @@ import psutil
 import pytest
 
 from ._util import (
+    REPO,
     STRESS,
     check_mass_conservation,
     hpcfoul,
@@ -39,10 +45,14 @@ from ._util import (
     ros_env,
 )
 
+sys.path.insert(0, str(REPO / 'test'))
+from timing import deadline  # noqa: E402
+
 DOMAIN = 56  # issue 7 range 51-59
 FLIGHTS = 5000 if STRESS else 500
 RSS_GROWTH_MAX = (16 if STRESS else 4) * 1024 * 1024
-pytestmark = pytest.mark.timeout(1800 if STRESS else 300)
+MIN_RSS_SAMPLES = 40  # a run too short to sample says nothing about memory
+pytestmark = pytest.mark.timeout(deadline(450 if STRESS else 75))
 
 
 def test_node_replay_soak_mass_conserved_no_drift_memory_flat(tmp_path):
@@ -63,7 +73,7 @@ def test_node_replay_soak_mass_conserved_no_drift_memory_flat(tmp_path):
                 rss.append((time.monotonic() - t0, ps.memory_info().rss))
             except psutil.NoSuchProcess:
                 break
-            time.sleep(0.25)
+            time.sleep(0.01)
         rc = proc.wait()
     assert rc == 0, log.read_text()
     doc = json.loads(state.read_text())
@@ -93,7 +103,7 @@ def test_node_replay_soak_mass_conserved_no_drift_memory_flat(tmp_path):
     # One code path: the offline twin on the same bag gives the identical state.
     cli_state = tmp_path / 'cli.json'
     r = hpcfoul('replay', str(bag), '--state-file', str(cli_state), '--engine-id', 'soak',
-                '--max-sample-gap', '20', '--json', timeout=1800)
+                '--max-sample-gap', '20', '--json', timeout=deadline(450))
     assert r.returncode == 0, r.stderr
     cli = json.loads(cli_state.read_text())['tracker']
     assert cli['engine_state'] == tr['engine_state']
@@ -101,11 +111,12 @@ def test_node_replay_soak_mass_conserved_no_drift_memory_flat(tmp_path):
 
     # Memory flat while replaying.
     run_s = rss[-1][0]
-    assert run_s > 2.0 and len(rss) > 8, rss
-    early = [m for t, m in rss if t >= 0.25 * run_s][0]
-    late = max(m for t, m in rss if t >= 0.75 * run_s)
+    assert len(rss) >= MIN_RSS_SAMPLES, (run_s, rss)
+    q = len(rss) // 4
+    early = statistics.median(m for _, m in rss[q:2 * q])
+    late = statistics.median(m for _, m in rss[3 * q:])
     growth = late - early
-    print(f'soak {FLIGHTS} flights: {run_s:.1f} s, RSS at 25 % {early / 2**20:.1f} MiB, '
-          f'max over the last 25 % {late / 2**20:.1f} MiB')
+    print(f'soak {FLIGHTS} flights: {run_s:.1f} s, {len(rss)} RSS samples, median of the '
+          f'2nd quarter {early / 2**20:.1f} MiB, of the last {late / 2**20:.1f} MiB')
     assert growth < RSS_GROWTH_MAX, [(round(t, 1), m // 1024) for t, m in rss[::10]]
     assert math.isfinite(tr['flight_dose_mg'])

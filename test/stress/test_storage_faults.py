@@ -7,6 +7,13 @@ state store (tests run as root, where ``chmod`` does not stop writes), and, wher
 ``mount`` is permitted, a real full tmpfs. The core cases call ``save_state``
 directly; the node cases run the live node (wall clock) with the fault injected by
 ``test/stress/_fault_node.py`` while a flag file exists.
+
+The node cases wait on conditions, never on fixed feeds or sleeps (issue 15 item 3):
+samples are fed *until* the node shows what is checked (a checkpoint on disk, an ERROR
+diagnostic, five failed attempts, the ERROR cleared). The node checkpoints inside its
+single-threaded executor, so the answer to a ``save_state`` call also says that every
+earlier checkpoint attempt has finished: the file is compared and the directory
+searched for temporaries only then.
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ import errno
 import json
 import os
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -26,9 +34,12 @@ from hpcfoul_ros.core.streaming.state_store import load_state, save_state
 
 from ._util import REPO, NodeProcess, Probe
 
+sys.path.insert(0, str(REPO / 'test'))
+from timing import deadline  # noqa: E402
+
 DOMAIN = 53  # issue 7 range 51-59
 EFF = 'fouling_node: HPC efficiency'
-pytestmark = pytest.mark.timeout(300)
+pytestmark = pytest.mark.timeout(deadline(75))
 TRACKER = {'engine_state': {'cycles': 3}, 'note': 'x' * 5000}
 
 
@@ -179,36 +190,40 @@ def test_node_keeps_running_reports_error_retries_and_keeps_good_file(tmp_path, 
                 'n1': driver.create_publisher(Float32, 'n1', 10)}
         probe.wait_subscribed(pubs)
 
-        def feed(seconds: float) -> None:
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
+        def feed_until(predicate, what: str, timeout: float = 20.0):
+            """Publish climb samples (every 20 ms) until ``predicate()`` holds."""
+            end = time.monotonic() + deadline(timeout)
+            while not (got := predicate()):
+                assert time.monotonic() < end, f'timed out feeding until {what}'
                 pubs['flight_phase'].publish(String(data='climb'))
                 pubs['altitude'].publish(Float64(data=400.0))
                 pubs['n1'].publish(Float32(data=90.0))
                 time.sleep(0.02)
+            return got
 
-        feed(1.0)
-        probe.wait_for(lambda: state.exists(), 20, 'a first good checkpoint')
+        def level_since(t: float, level: int):
+            s = probe.status('eng', EFF)
+            return s if s and s['received'] > t and s['level'] == level else None
+
+        feed_until(lambda: state.exists(), 'a first good checkpoint')
+        # input stopped: the answer to save_state means no checkpoint is in progress
+        assert probe.call_trigger('/fouling_node/save_state').success
+        good = state.read_bytes()
         # --- fault on
         if kind == 'tmpfs_full':
             filler = fill(state_dir)
         else:
             node.flag.touch()
-        time.sleep(0.5)  # a checkpoint in progress when the fault began has finished
-        good = state.read_bytes()
         t0 = time.monotonic()
-        feed(2.5)
-        st = probe.wait_diag(lambda: (s := probe.status('eng', EFF)) and s['received'] > t0
-                             and s['level'] == 2 and s, 10, 'ERROR diagnostic')
+        st = feed_until(lambda: level_since(t0, 2), 'an ERROR diagnostic')
         assert 'state save failed' in st['message'] and 'cannot write' in st['message'], st
         assert str(state) in st['message']
-        res = probe.call_trigger('/fouling_node/save_state')
+        if kind != 'tmpfs_full':  # retried: one attempt per 0.2 s of input while failing
+            feed_until(lambda: node.attempts() >= 5, 'five failed checkpoint attempts')
+        res = probe.call_trigger('/fouling_node/save_state')  # after every earlier attempt
         assert res.success is False and 'state save failed' in res.message
         assert node.proc.poll() is None, node.log.read_text()
         assert state.read_bytes() == good  # never replaced by a partial file
-        if kind != 'tmpfs_full':
-            assert node.attempts() >= 5  # retried (every 0.2 s of input while failing)
-        time.sleep(0.3)  # no input, no checkpoint attempt: nothing may be left over
         assert [p.name for p in state_dir.iterdir() if p.name.endswith('.tmp')] == []
         # --- fault off: the next retry succeeds, the ERROR clears
         if filler is not None:
@@ -216,14 +231,12 @@ def test_node_keeps_running_reports_error_retries_and_keeps_good_file(tmp_path, 
         else:
             node.flag.unlink()
         t1 = time.monotonic()
-        feed(1.5)
-        probe.wait_diag(lambda: (s := probe.status('eng', EFF)) and s['received'] > t1
-                        and s['level'] == 0, 10, 'the ERROR to clear')
+        feed_until(lambda: level_since(t1, 0), 'the ERROR to clear')
         assert state.read_bytes() != good
         doc = load_state(state, 'eng')
         assert doc.tracker['flight_dose_mg'] > json.loads(good)['tracker']['flight_dose_mg']
     finally:
-        driver.destroy_node()
+        # the driver node goes with the probe (its executor spins it)
         rc = node.stop()
         probe.close()
         if kind == 'tmpfs_full':
