@@ -19,7 +19,7 @@ import numpy as np
 from .core.configio import csv_number, read_csv
 from .core.errors import HpcFoulError, check_range
 
-__all__ = ['cmd_estimate', 'read_measurements', 'read_washes', 'register']
+__all__ = ['cmd_estimate', 'cmd_wash_plan', 'read_measurements', 'read_washes', 'register']
 
 
 def read_measurements(path: str | Path, n_doses: int) -> list[Any]:
@@ -146,6 +146,11 @@ def cmd_estimate(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
+def cmd_wash_plan(args: argparse.Namespace) -> dict[str, Any]:
+    from .prognostics.washplan import run_wash_plan
+    return run_wash_plan(args)
+
+
 def register(sub: Any, common: argparse.ArgumentParser) -> None:
     """Add ``estimate`` and ``wash-plan`` to the ``hpcfoul`` parser."""
     p = sub.add_parser('estimate', parents=[common],
@@ -171,4 +176,13 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
                    help='flight-to-flight lognormal dose factor sd of log (default 0.5)')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--plot', help='write a PNG: measurements, prior, posterior, forecast')
-
+    p = sub.add_parser('wash-plan', parents=[common],
+                       help='wash interval minimising cost per flight for an airport')
+    p.set_defaults(func=cmd_wash_plan)
+    p.add_argument('--airport', required=True)
+    p.add_argument('--economics', help='wash economics YAML (default config/wash_economics.yaml)')
+    p.add_argument('--flights-per-year', type=int, default=None,
+                   help='annual flights (default from the economics file)')
+    p.add_argument('--max-interval', type=int, default=3000,
+                   help='longest interval on the curve [flights]')
+    p.add_argument('--plot', help='write a PNG of cost per flight vs interval')

@@ -83,6 +83,12 @@ def plot_wash_plan(plan: Mapping[str, Any], path: str | Path) -> None:
             ax.plot(xs, ys, lw=0.8, ls='--', label=s['label'])
     ax.plot([plan['interval_flights']], [plan['cost_per_flight']], 'o', color='#d62728',
             label=f'optimum {plan["interval_flights"]} flights')
+    ax.set_xscale('log')
+    if plan.get('no_wash_cost_per_flight') is not None:
+        ax.axhline(plan['no_wash_cost_per_flight'], color='0.4', lw=0.8, ls=':',
+                   label='never washed (fuel penalty only)')
+    top = max(plan['cost_per_flight'], plan.get('no_wash_cost_per_flight') or 0.0)
+    ax.set_ylim(0, 3 * top)
     ax.set_xlabel('wash interval [flights]', fontsize=10)
     ax.set_ylabel(f'cost per flight [{plan.get("currency", "USD")}]', fontsize=10)
     ax.set_title(f'{plan["airport"]} annual season mix: compressor wash interval', fontsize=10)
