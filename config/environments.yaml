@@ -17,6 +17,20 @@
 # the values below are representative proxies (RAK, PEK and LPA are outside or at
 # the edge of that report).
 #
+# Positions (latitude_deg, longitude_deg: WGS-84, north/east positive) and
+# elevation_m (above mean sea level) are the aerodrome reference points (ARP)
+# and aerodrome elevations published in each State's AIP, AD 2.2 (ICAO Annex 15):
+# GMMX (AIP Maroc), GCLP and LEBL (AIP Espana, ENAIRE), ZBAA (AIP China). The
+# values were taken as those AIP figures are quoted by public aerodrome
+# references (DAFIF-derived listings); the AIP documents themselves were not
+# consulted when these lines were written: the ARP is quoted to 1 arc-second (~30 m), stored here
+# rounded to 1e-4 deg (~11 m); elevations to the quoted metre (AIPs give feet:
+# RAK 1545 ft, LPA 78 ft, PEK 116 ft, BCN 12 ft). They serve to find the airport
+# of a trajectory's first and last fixes (hpcfoul import, radius 50 km) and to
+# convert ADS-B barometric altitude into height above the airport; both need far
+# less than this precision. Optional for user airports (no position: never
+# found by position, pass --airport; no elevation: only height columns import).
+#
 # Heights are metres above the airport; linear between knots; no dust above the
 # last knot (the paper's 6000 m profile top). Add your own airport by copying an
 # entry: type tabulated with heights_m and concentration_ug_m3 per season (DJF,
@@ -26,6 +40,9 @@ airports:
     name: Marrakech Menara (central proxy)
     taxi_out_s: 600
     taxi_in_s: 360
+    latitude_deg: 31.6069     # ARP 31 36 25 N, 008 02 11 W
+    longitude_deg: -8.0364
+    elevation_m: 471
     profile:
       type: tabulated
       heights_m: [0, 250, 500, 1000, 1500, 2000, 3000, 4000, 5000, 6000]
@@ -38,6 +55,9 @@ airports:
     name: Gran Canaria (Canary Islands clean-side proxy)
     taxi_out_s: 540
     taxi_in_s: 300
+    latitude_deg: 27.9317     # ARP 27 55 54 N, 015 23 12 W
+    longitude_deg: -15.3867
+    elevation_m: 24
     profile:
       type: tabulated
       heights_m: [0, 250, 500, 1000, 1500, 2000, 3000, 4000, 5000, 6000]
@@ -50,6 +70,9 @@ airports:
     name: Beijing Capital (dirty-side proxy)
     taxi_out_s: 1080
     taxi_in_s: 600
+    latitude_deg: 40.08     # ARP 40 04 48 N, 116 35 05 E
+    longitude_deg: 116.5847
+    elevation_m: 35
     profile:
       type: tabulated
       heights_m: [0, 250, 500, 1000, 1500, 2000, 3000, 4000, 5000, 6000]
@@ -62,6 +85,9 @@ airports:
     name: Barcelona El Prat (calibration anchor)
     taxi_out_s: 720
     taxi_in_s: 360
+    latitude_deg: 41.2969     # ARP 41 17 49 N, 002 04 42 E
+    longitude_deg: 2.0783
+    elevation_m: 4
     profile:
       type: exponential
       ground_ug_m3: 48.0

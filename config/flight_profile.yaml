@@ -49,3 +49,8 @@ phases:
 # Mach used by the live node when no mach topic is given and the phase has no
 # ramp to read it from (cruise is above the paper's profile top).
 cruise_mach: 0.78
+# N1 of the cruise phase where a recording has no N1 (ADS-B): the paper's profile
+# has no cruise row (cruise lies above the 6000 m profile top, where there is no
+# dust, so this value changes no dose). A representative CFM56-7B cruise N1; not
+# from the paper. See docs/flightdata.md (N1 schedule).
+cruise_n1_pct: 85.0

@@ -39,7 +39,8 @@ __all__ = ['main']
 # Modules adding subcommands: each defines ``register(sub, common)`` that adds its
 # parsers with ``set_defaults(func=...)``; ``func(args)`` returns the JSON object.
 PLUGIN_MODULES = ('hpcfoul_ros.cli_research', 'hpcfoul_ros.cli_bags', 'hpcfoul_ros.cli_fleet',
-                  'hpcfoul_ros.cli_fleet_replay', 'hpcfoul_ros.cli_prognostics')
+                  'hpcfoul_ros.cli_fleet_replay', 'hpcfoul_ros.cli_prognostics',
+                  'hpcfoul_ros.cli_flightdata')
 
 
 class Context:
@@ -241,8 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--out', help='write the per-flight table to this CSV')
     p = sub.add_parser('dose', parents=[common], help='per-flight dose of one return flight')
     p.set_defaults(func=cmd_dose)
-    p.add_argument('--airport', required=True)
-    p.add_argument('--season', required=True, help='DJF, MAM, JJA or SON')
+    p.add_argument('--airport', help='airport code (with --trajectory: of every row)')
+    p.add_argument('--season', help='DJF, MAM, JJA or SON (with --trajectory: default auto)')
     p.add_argument('--sample-period', type=float, default=1.0, help='profile sampling [s]')
     p = sub.add_parser('milestones', parents=[common], help='N25..N90 for an airport')
     p.set_defaults(func=cmd_milestones)

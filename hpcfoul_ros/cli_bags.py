@@ -282,7 +282,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser('replay', parents=[common],
                        help='offline twin of the node: replay a flight bag, print the state')
     p.set_defaults(func=cmd_replay)
-    p.add_argument('bag', help='rosbag2 directory or .mcap file')
+    p.add_argument('bag', nargs='?', help='rosbag2 directory or .mcap file (or --table FILE)')
     p.add_argument('--state-file', help="resume from / save to the node's state file")
     p.add_argument('--engine-id', default=None,
                    help='engine id of a new state file (default engine_1, as the node); '

@@ -22,6 +22,7 @@ __all__ = [
     'AirportEnvironment',
     'EnvironmentSet',
     'default_environments',
+    'great_circle_km',
     'load_environments',
     'season_from_stamp_ns',
     'season_index',
@@ -29,6 +30,7 @@ __all__ = [
 
 SEASONS: tuple[str, ...] = ('DJF', 'MAM', 'JJA', 'SON')
 UG_M3 = 1e-9  # 1 ug/m^3 in kg/m^3
+EARTH_RADIUS_KM = 6371.0088  # IUGG mean Earth radius R1 [km]
 _MONTH_SEASON = (0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3, 0)  # Jan..Dec -> DJF, MAM, JJA, SON
 
 
@@ -60,6 +62,12 @@ class AirportEnvironment:
     concentration_kg_m3 : numpy.ndarray
         Shape (4, len(heights_m)): mass concentration per season [kg/m^3]; linear
         between knots, zero above the last knot.
+    latitude_deg, longitude_deg : float or None
+        Aerodrome reference point, WGS-84 [deg, north and east positive]; None when the
+        file gives none (then the airport is never found by position).
+    elevation_m : float or None
+        Aerodrome elevation above mean sea level [m]; converts a barometric altitude
+        into the height above the airport that the profiles use.
     """
 
     code: str
@@ -68,6 +76,9 @@ class AirportEnvironment:
     taxi_in_s: float
     heights_m: np.ndarray
     concentration_kg_m3: np.ndarray
+    latitude_deg: float | None = None
+    longitude_deg: float | None = None
+    elevation_m: float | None = None
 
     @property
     def top_m(self) -> float:
@@ -104,6 +115,50 @@ class EnvironmentSet:
 
     def codes(self) -> list[str]:
         return sorted(self.airports)
+
+    def nearest(self, latitude_deg: float, longitude_deg: float,
+                radius_km: float) -> tuple[str, float] | None:
+        """Code and distance [km] of the airport nearest a position, within ``radius_km``.
+
+        Airports without coordinates are skipped; None when none is within the radius.
+        """
+        best: tuple[str, float] | None = None
+        for code in self.codes():
+            a = self.airports[code]
+            if a.latitude_deg is None or a.longitude_deg is None:
+                continue
+            d = float(great_circle_km(latitude_deg, longitude_deg, a.latitude_deg,
+                                      a.longitude_deg))
+            if d <= radius_km and (best is None or d < best[1]):
+                best = (code, d)
+        return best
+
+
+def great_circle_km(lat1_deg: ArrayLike, lon1_deg: ArrayLike, lat2_deg: ArrayLike,
+                    lon2_deg: ArrayLike) -> np.ndarray:
+    """Haversine great-circle distance on a sphere of radius :data:`EARTH_RADIUS_KM` [km].
+
+    Inputs in degrees; accurate to ~0.5 % against the WGS-84 ellipsoid, ample for
+    finding the airport nearest a position fix.
+    """
+    p1, p2 = np.radians(lat1_deg), np.radians(lat2_deg)
+    dp = p2 - p1
+    dl = np.radians(np.asarray(lon2_deg, float) - np.asarray(lon1_deg, float))
+    a = np.sin(dp / 2.0) ** 2 + np.cos(p1) * np.cos(p2) * np.sin(dl / 2.0) ** 2
+    return 2.0 * EARTH_RADIUS_KM * np.arcsin(np.sqrt(np.clip(a, 0.0, 1.0)))
+
+
+def _location(a: ConfigReader) -> tuple[float | None, float | None, float | None]:
+    has = [a.has(k) for k in ('latitude_deg', 'longitude_deg')]
+    if any(has) and not all(has):
+        missing = 'latitude_deg' if not has[0] else 'longitude_deg'
+        raise HpcFoulError(f'{a.source}: {a.path(missing)}: missing field (give both '
+                           'latitude_deg and longitude_deg, or neither)')
+    lat = a.number('latitude_deg', -90.0, 90.0) if has[0] else None
+    lon = a.number('longitude_deg', -180.0, 180.0) if has[1] else None
+    # Lowest aerodrome: Bar Yehuda (Dead Sea) -383 m; highest: Daocheng Yading 4411 m.
+    elev = a.number('elevation_m', -500.0, 5000.0) if a.has('elevation_m') else None
+    return lat, lon, elev
 
 
 def _tabulated(r: ConfigReader) -> tuple[np.ndarray, np.ndarray]:
@@ -146,6 +201,7 @@ def load_environments(path: str | Path | None = None) -> EnvironmentSet:
         else:
             raise HpcFoulError(f'{p}: {prof.path("type")}: {kind!r} is not one of '
                                'tabulated, exponential')
+        lat, lon, elev = _location(a)
         airports[str(code)] = AirportEnvironment(
             code=str(code),
             name=a.text('name'),
@@ -153,6 +209,9 @@ def load_environments(path: str | Path | None = None) -> EnvironmentSet:
             taxi_in_s=a.number('taxi_in_s', 0.0, 7200.0),
             heights_m=heights,
             concentration_kg_m3=table,
+            latitude_deg=lat,
+            longitude_deg=lon,
+            elevation_m=elev,
         )
     if not airports:
         raise HpcFoulError(f'{p}: airports: expected at least one airport')

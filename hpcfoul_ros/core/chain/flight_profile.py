@@ -75,6 +75,7 @@ class FlightProfile:
     segments: tuple[PhaseSegment, ...]
     cruise_mach: float = 0.78
     source: str = ''
+    cruise_n1_pct: float = 85.0
 
     def duration_s(self, airport: AirportEnvironment) -> float:
         return float(sum(s.duration_s(airport) for s in self.segments))
@@ -161,7 +162,7 @@ def load_flight_profile(path: str | Path | None = None) -> FlightProfile:
             np.asarray(r.numbers('mach', t.size, 0.0, 1.0)),
             np.asarray(r.numbers('n1_pct', t.size, 0.0, 120.0))))
     return FlightProfile(tuple(segments), root.number('cruise_mach', 0.0, 1.0, default=0.78),
-                         str(p))
+                         str(p), root.number('cruise_n1_pct', 0.0, 120.0, default=85.0))
 
 
 _DEFAULT: FlightProfile | None = None

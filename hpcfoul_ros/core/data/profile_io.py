@@ -29,6 +29,7 @@ from __future__ import annotations
 import datetime as _dt
 import re
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -379,5 +380,8 @@ def environments_with_profile(environments: EnvironmentSet, path: str | Path, co
         taxi_out_s=old.taxi_out_s if taxi_out_s is None else taxi_out_s,
         taxi_in_s=old.taxi_in_s if taxi_in_s is None else taxi_in_s,
         name=f'{old.name if old else code} (profile {Path(path).name})')
+    if old is not None:  # the airport keeps its position and elevation
+        env = replace(env, latitude_deg=old.latitude_deg, longitude_deg=old.longitude_deg,
+                      elevation_m=old.elevation_m)
     return EnvironmentSet({**environments.airports, code: env},
                           f'{environments.source} + {path}')

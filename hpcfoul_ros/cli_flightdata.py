@@ -1,0 +1,338 @@
+"""``hpcfoul`` plugin: real flight data in (DESIGN.md s.9; docs/flightdata.md).
+
+``import`` turns an ADS-B trajectory or a QAR/FDR table (CSV or Parquet) into a flight
+bag with the node's input topics. The same loading serves three options added to
+existing commands: ``replay --table FILE`` (straight from the file, through the replay's
+tracker), ``dose --trajectory FILE`` and ``routes --trajectories DIR`` (per-flight Layer 1
+doses of recorded flights instead of the generic profile, and a figure comparing them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .core.chain.environment import SEASONS
+from .core.data.flight_series import DEFAULT_RADIUS_KM, FlightSeries, build_series, series_doses
+from .core.data.trajectory import adsb_trajectories, parse_column_map, table_trajectory
+from .core.errors import HpcFoulError
+from .flight_files import PARQUET_SUFFIXES, read_columns
+
+__all__ = ['load_series', 'register', 'series_summary']
+
+FORMATS = ('adsb', 'table')
+TRAJECTORY_SUFFIXES = ('.csv', *PARQUET_SUFFIXES)
+
+
+def _iso(stamp_ns: int) -> str:
+    import datetime as _dt
+    return _dt.datetime.fromtimestamp(stamp_ns / 1e9, tz=_dt.UTC).isoformat()
+
+
+def load_series(path: str | Path, ctx: Any, *, fmt: str = 'adsb', airport: str | None = None,
+                icao24: str | None = None, columns: str | None = None,
+                units: str | None = None, radius_km: float = DEFAULT_RADIUS_KM,
+                single: bool = True) -> list[FlightSeries]:
+    """The node input signals of every aircraft in a file (one if ``single``)."""
+    if fmt not in FORMATS:
+        raise HpcFoulError(f'--format: {fmt!r} is not one of {", ".join(FORMATS)}')
+    if airport is not None:
+        ctx.environments[airport]  # names the configured airports when unknown
+    cols = read_columns(path)
+    if fmt == 'adsb':
+        if columns or units:
+            raise HpcFoulError('--columns/--units: only for --format table (the adsb layout '
+                               'fixes its columns and units)')
+        trajs = adsb_trajectories(cols, icao24)
+        if single and len(trajs) > 1:
+            ids = sorted(trajs)
+            raise HpcFoulError(f'{path}: {len(ids)} aircraft ({", ".join(ids[:6])}'
+                               f'{" ..." if len(ids) > 6 else ""}); pick one with --icao24')
+    else:
+        if icao24 is not None:
+            raise HpcFoulError('--icao24: only for --format adsb (a table is one aircraft)')
+        if not columns:
+            raise HpcFoulError('--columns: required for --format table (e.g. '
+                               'time=TIME,altitude=ALT_STD)')
+        traj = table_trajectory(cols, parse_column_map(columns, '--columns'),
+                                parse_column_map(units, '--units'), Path(path).stem)
+        trajs = {traj.icao24: traj}
+    return [build_series(t, ctx.environments, ctx.profile, airport=airport,
+                         radius_km=radius_km) for t in trajs.values()]
+
+
+def _source_kw(args: argparse.Namespace) -> dict[str, Any]:
+    return {'fmt': args.format, 'airport': args.airport, 'icao24': args.icao24,
+            'columns': args.columns, 'units': args.units, 'radius_km': args.airport_radius}
+
+
+def series_summary(series: FlightSeries) -> dict[str, Any]:
+    """The DESIGN.md s.9 keys of one imported series (plus detail)."""
+    return {'flights': len(series.touchdowns), 'messages': series.messages(),
+            'n1_estimated': series.n1_estimated, 'mach_estimated': series.mach_estimated,
+            'phases_detected': series.phases_detected, 'airport': series.airports[0],
+            'airports': series.airports, 'icao24': series.icao24,
+            'callsign': series.callsign,
+            'touchdowns_ns': [int(series.stamp_ns[i]) for i in series.touchdowns],
+            'legs': series.legs, 'pending_flight': _pending(series),
+            'start': _iso(int(series.stamp_ns[0])), 'end': _iso(int(series.stamp_ns[-1])),
+            **series.info}
+
+
+def _pending(series: FlightSeries) -> bool:
+    """Whether rows after the last touchdown hold an airborne phase (a partial flight)."""
+    tail = series.phase[(series.touchdowns[-1] if series.touchdowns else 0):]
+    return bool(any(p not in ('taxi_in', 'taxi_out', 'parked') for p in tail))
+
+
+# ------------------------------------------------------------------- import
+def cmd_import(args: argparse.Namespace) -> dict[str, Any]:
+    from .cli import Context
+    from .cli_bags import write_flight_bag
+
+    ctx = Context(args)
+    t0 = time.perf_counter()
+    series = load_series(args.file, ctx, **_source_kw(args))[0]
+    t1 = time.perf_counter()
+    path = write_flight_bag(series.streams(), args.out, single_file=args.single_mcap,
+                            compress=args.compress)
+    t2 = time.perf_counter()
+    out = {'file': str(args.file), 'format': args.format, 'out': str(path),
+           **series_summary(series), 'seconds': {'convert': t1 - t0, 'write': t2 - t1}}
+    if not args.json:
+        est = ' (N1 estimated from the flight-profile schedule)' if series.n1_estimated else ''
+        print(f'wrote {path}: {out["messages"]} messages, {out["rows"]} rows of '
+              f'{series.icao24}, {out["flights"]} touchdown(s), airports '
+              f'{", ".join(series.airports)}{est}')
+        if out['pending_flight']:
+            print('  the recording ends in flight: that partial flight stays pending')
+    return out
+
+
+# ------------------------------------------------------------------- replay --table
+def cmd_replay_table(args: argparse.Namespace) -> dict[str, Any]:
+    """``hpcfoul replay --table FILE``: the file's samples through the replay tracker."""
+    from .cli import Context
+    from .cli_bags import tracker_summary
+    from .core.streaming.tracker import EngineTracker, TrackerConfig
+
+    if args.bag:
+        raise HpcFoulError('replay: give a BAG or --table FILE, not both')
+    if args.state_file:
+        raise HpcFoulError('replay --table: --state-file is for bags (import the file first)')
+    ctx = Context(args)
+    series = load_series(args.table, ctx, **_source_kw(args))[0]
+    kw: dict[str, Any] = {'season': args.season, 'airport': series.airports[0]}
+    if args.max_sample_gap is not None:
+        kw['max_sample_gap_s'] = args.max_sample_gap
+    if args.min_airborne is not None:
+        kw['min_airborne_s'] = args.min_airborne
+    tracker = EngineTracker(ctx.engine, ctx.environments, ctx.profile, ctx.flow,
+                            TrackerConfig(**kw))
+    submit = tracker.submit
+    for topic, stamp, value in series.streams().messages():
+        submit(topic, stamp, value)
+    out = tracker_summary(tracker)
+    out.update({'table': str(args.table), 'format': args.format,
+                'n1_estimated': series.n1_estimated, 'mach_estimated': series.mach_estimated,
+                'phases_detected': series.phases_detected, 'airport': series.airports[0],
+                'airports': series.airports, 'messages': series.messages(),
+                'import': series_summary(series)})
+    if not args.json:
+        est = '; N1 estimated (flight-profile schedule)' if series.n1_estimated else ''
+        print(f'{args.table}: {out["cycles"]} cycles, eta_HPC {out["eta_hpc"]:.5f}, '
+              f'delta_eta {out["delta_eta"]:.6f}, in-flight dose '
+              f'{out["in_flight_dose_mg"]:.1f} mg{est}')
+        for f in out['flights']:
+            print(f'  cycle {f["cycle"]}: {f["dose_mg"]:.1f} mg, touchdown '
+                  f'{_iso(f["touchdown_ns"])} {f["airport"]} {f["season"]}')
+    return out
+
+
+# ------------------------------------------------------------------- doses
+def flight_doses(series: FlightSeries, ctx: Any, season: str = 'auto',
+                 max_sample_gap_s: float | None = None) -> dict[str, Any]:
+    """Per-flight Layer 1 doses of a series (the node's rules), JSON-ready."""
+    from .core.streaming.tracker import TrackerConfig
+
+    gap = TrackerConfig().max_sample_gap_s if max_sample_gap_s is None else max_sample_gap_s
+    d = series_doses(series, ctx.engine, ctx.flow, ctx.environments, season=season,
+                     max_sample_gap_s=gap)
+    flights = []
+    for i, (dose, td, ph, s) in enumerate(zip(d.flights_mg, d.touchdown_ns, d.phases_mg,
+                                              d.seasons)):
+        before = [g for g in series.legs if g['end_ns'] <= td]  # the flight that landed
+        leg = before[-1] if before else {}
+        flights.append({'flight': i + 1, 'dose_mg': dose, 'touchdown_ns': td,
+                        'touchdown': _iso(td), 'season': s, 'origin': leg.get('origin'),
+                        'destination': leg.get('destination'), 'phases_mg': ph,
+                        'icao24': series.icao24})
+    return {'icao24': series.icao24, 'flights': flights, 'pending_dose_mg': d.pending_mg,
+            'gaps': d.gaps, 'max_sample_gap_s': gap, 'n1_estimated': series.n1_estimated,
+            'phases_detected': series.phases_detected, 'airports': series.airports}
+
+
+def cmd_dose_trajectory(args: argparse.Namespace) -> dict[str, Any]:
+    """``hpcfoul dose --trajectory FILE``: per-flight doses of recorded flights."""
+    from .cli import Context
+
+    season = 'auto' if args.season is None else args.season
+    if season not in ('auto', *SEASONS):
+        raise HpcFoulError(f'--season: {season!r} is not auto or one of {", ".join(SEASONS)}')
+    ctx = Context(args)
+    series = load_series(args.trajectory, ctx, **_source_kw(args))[0]
+    out = flight_doses(series, ctx, season, args.max_sample_gap)
+    out.update({'trajectory': str(args.trajectory), 'season': season,
+                'dose_mg': [f['dose_mg'] for f in out['flights']],
+                'airport': series.airports[0]})
+    if not args.json:
+        est = ' (N1 estimated)' if series.n1_estimated else ''
+        print(f'{args.trajectory}: {len(out["flights"])} flight(s) of {series.icao24}{est}')
+        for f in out['flights']:
+            print(f'  flight {f["flight"]}: {f["origin"]}->{f["destination"]} {f["season"]} '
+                  f'{f["dose_mg"]:.1f} mg, touchdown {f["touchdown"]}')
+        if out['pending_dose_mg'] > 0:
+            print(f'  pending (no touchdown yet): {out["pending_dose_mg"]:.1f} mg')
+    return out
+
+
+def cmd_routes_trajectories(args: argparse.Namespace) -> dict[str, Any]:
+    """``hpcfoul routes --trajectories DIR``: recorded flights' doses against the profile."""
+    from .cli import Context
+    from .core.chain.dose import flight_dose
+    from .flightdata_figure import plot_route_doses
+
+    root = Path(args.trajectories)
+    if not root.is_dir():
+        raise HpcFoulError(f'--trajectories {root}: not a directory')
+    files = sorted(p for p in root.iterdir() if p.suffix.lower() in TRAJECTORY_SUFFIXES)
+    if not files:
+        raise HpcFoulError(f'--trajectories {root}: no .csv/.parquet/.pq file')
+    ctx = Context(args)
+    season = 'auto' if args.season is None else args.season
+    flights: list[dict[str, Any]] = []
+    per_file = {}
+    for f in files:
+        for series in load_series(f, ctx, **_source_kw(args), single=False):
+            d = flight_doses(series, ctx, season, args.max_sample_gap)
+            for fl in d['flights']:
+                flights.append({**fl, 'file': f.name})
+            per_file.setdefault(f.name, []).append(
+                {'icao24': series.icao24, 'flights': len(d['flights']),
+                 'pending_dose_mg': d['pending_dose_mg'], 'n1_estimated': d['n1_estimated']})
+    groups: dict[str, dict[str, Any]] = {}
+    for fl in flights:
+        g = groups.setdefault(fl['origin'], {'doses_mg': [], 'seasons': []})
+        g['doses_mg'].append(fl['dose_mg'])
+        g['seasons'].append(fl['season'])
+    for code, g in groups.items():
+        arr = np.asarray(g['doses_mg'])
+        g.update({'flights': int(arr.size), 'median_mg': float(np.median(arr)),
+                  'p10_mg': float(np.percentile(arr, 10)),
+                  'p90_mg': float(np.percentile(arr, 90))})
+        g['generic_mg'] = {s: flight_dose(ctx.engine, ctx.environments[code], s, ctx.profile,
+                                          flow=ctx.flow).dose_mg
+                           for s in sorted(set(g['seasons']), key=SEASONS.index)}
+    out: dict[str, Any] = {'trajectories': str(root), 'files': per_file, 'flights': flights,
+                           'airports': groups, 'grouping': 'departure airport',
+                           'n1_estimated': any(v['n1_estimated'] for fs in per_file.values()
+                                               for v in fs)}
+    if args.figure:
+        out['figure'] = str(plot_route_doses(groups, args.figure))
+    if not args.json:
+        print(f'{len(flights)} recorded flight(s) from {len(files)} file(s) in {root}')
+        print(f'  {"departure":<10}{"flights":>8}{"median":>10}{"p10":>9}{"p90":>9}  generic '
+              'return flight [mg]')
+        for code, g in sorted(groups.items()):
+            gen = ', '.join(f'{s} {v:.0f}' for s, v in g['generic_mg'].items())
+            print(f'  {code:<10}{g["flights"]:>8}{g["median_mg"]:>10.1f}{g["p10_mg"]:>9.1f}'
+                  f'{g["p90_mg"]:>9.1f}  {gen}')
+        if args.figure:
+            print(f'  figure: {out["figure"]}')
+    return out
+
+
+# ------------------------------------------------------------------- parsers
+def _add_source_args(p: argparse.ArgumentParser, *, with_airport: bool = True) -> None:
+    p.add_argument('--format', choices=FORMATS, default='adsb',
+                   help='adsb (OpenSky/traffic state vectors) or table (QAR/FDR export)')
+    if with_airport:
+        p.add_argument('--airport', help='airport of every row (default: nearest configured '
+                                         'airport to the first and last fixes)')
+    p.add_argument('--icao24', help='aircraft to take from a multi-aircraft adsb file')
+    p.add_argument('--columns', help='table: QUANTITY=COLUMN,... (time, altitude|height, '
+                                     'groundspeed, vertical_rate, onground, n1, mach, cas, '
+                                     'phase, latitude, longitude)')
+    p.add_argument('--units', help='table: QUANTITY=UNIT,... (e.g. time=iso,altitude=ft,'
+                                   'groundspeed=kt,vertical_rate=ft_min,n1=pct)')
+    p.add_argument('--airport-radius', type=float, default=DEFAULT_RADIUS_KM,
+                   help=f'search radius for the airport of a fix [km] (default '
+                        f'{DEFAULT_RADIUS_KM:g})')
+
+
+def _wrap(p: argparse.ArgumentParser, flag: str, handler: Any,
+          check: Any = None) -> None:
+    original = p.get_default('func')
+
+    def func(args: argparse.Namespace) -> dict[str, Any]:
+        if getattr(args, flag, None):
+            return handler(args)
+        if check is not None:
+            check(args)
+        return original(args)
+
+    p.set_defaults(func=func)
+
+
+def _dose_check(args: argparse.Namespace) -> None:
+    for name in ('airport', 'season'):
+        if getattr(args, name) is None:
+            raise HpcFoulError(f'dose: --{name} is required (or give --trajectory FILE)')
+
+
+def _replay_check(args: argparse.Namespace) -> None:
+    if not args.bag:
+        raise HpcFoulError('replay: give a BAG (rosbag2 directory or .mcap) or --table FILE')
+
+
+def register(sub: Any, common: argparse.ArgumentParser) -> None:
+    """Add ``import``; add ``--table`` to replay, ``--trajectory`` to dose and
+    ``--trajectories`` to routes."""
+    p = sub.add_parser('import', parents=[common],
+                       help='ADS-B trajectory or QAR/FDR table -> flight bag (node topics)')
+    p.set_defaults(func=cmd_import)
+    p.add_argument('file', help='CSV or Parquet (.parquet, .pq) file')
+    p.add_argument('--out', required=True, help='rosbag2 directory (or .mcap) to create')
+    p.add_argument('--single-mcap', action='store_true', help='write one .mcap file')
+    p.add_argument('--compress', action='store_true', help='zstd-compressed MCAP chunks')
+    _add_source_args(p)
+
+    p = sub.choices.get('replay')
+    if p is not None:
+        p.add_argument('--table', help='replay a trajectory/table file (CSV or Parquet) '
+                                       'directly instead of a bag')
+        _add_source_args(p, with_airport=False)
+        _wrap(p, 'table', cmd_replay_table, _replay_check)
+    p = sub.choices['dose']
+    p.add_argument('--trajectory', help='per-flight doses of a recorded trajectory/table '
+                                        '(CSV or Parquet) instead of the generic profile')
+    p.add_argument('--max-sample-gap', type=float, default=None,
+                   help='--trajectory: longest integrated interval [s] (default as the node)')
+    _add_source_args(p, with_airport=False)
+    _wrap(p, 'trajectory', cmd_dose_trajectory, _dose_check)
+    p = sub.choices.get('routes')
+    if p is not None:
+        p.add_argument('--trajectories', help='directory of recorded trajectories (CSV, '
+                                              'Parquet): per-flight doses vs the profile')
+        p.add_argument('--figure', help='--trajectories: write the comparison figure (PNG)')
+        p.add_argument('--season', default=None, help='--trajectories: fixed season '
+                                                      '(default: from each row date)')
+        p.add_argument('--airport', default=None, help='--trajectories: airport of every row')
+        p.add_argument('--max-sample-gap', type=float, default=None,
+                       help='--trajectories: longest integrated interval [s]')
+        _add_source_args(p, with_airport=False)
+        _wrap(p, 'trajectories', cmd_routes_trajectories)

@@ -1,0 +1,306 @@
+"""A recorded :class:`~.trajectory.Trajectory` as the node's input signals, and its doses.
+
+:func:`build_series` turns one aircraft's recording into what the node subscribes to
+(DESIGN.md s.5): ``flight_phase`` (recorded, else detected by :mod:`.phases`),
+``altitude`` [m above the airport], ``n1`` (recorded, else the profile schedule of
+:mod:`.n1_schedule`), ``mach`` (recorded, from CAS, else the profile's) and ``airport``.
+
+Airport rule: ``airport`` given -> every row; else each flight's departure airport is
+the configured airport nearest its first fix and the arrival airport the one nearest its
+last fix, each within ``radius_km`` (an end with none found takes the other end's; a
+flight with neither is refused). A flight's rows up to its highest point are heights
+above the departure airport, later rows above the arrival airport; ground rows take the
+airport of the flight next to them (after a flight: its arrival). Heights above the
+airport = barometric altitude - aerodrome elevation; ground rows are set to 0 (the
+aircraft is on the aerodrome: a barometric reading below the field is an altimeter
+offset, not a height), airborne rows are clamped at 0 from below.
+
+:func:`series_doses` is the Layer 1 dose of the series computed directly:
+:func:`~hpcfoul_ros.core.chain.dose.dose_rate_kg_s` on the rows and the hold rule of
+:func:`~hpcfoul_ros.core.chain.dose.integrate_held`, with the node's gap rule (an
+interval longer than ``max_sample_gap_s`` is not integrated) and touchdown rule
+(:func:`.phases.touchdown_indices`), so it equals a replay of the imported bag.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..chain.dose import KG_TO_MG, dose_rate_kg_s, integrate_held
+from ..chain.engine_flow import MassFlowModel
+from ..chain.environment import SEASONS, EnvironmentSet, season_from_stamp_ns
+from ..chain.flight_profile import GROUND_PHASES, FlightProfile
+from ..chain.parameters import EngineParameters
+from ..errors import HpcFoulError
+from .flight_synthesis import FlightStreams, TopicStream
+from .n1_schedule import mach_from_cas, scheduled_mach, scheduled_n1
+from .phases import (
+    FlightRun,
+    PhaseRules,
+    ground_mask,
+    label_phases,
+    rules_from_profile,
+    segment_flights,
+    smoothed_rate,
+    touchdown_indices,
+    true_runs,
+)
+from .trajectory import Trajectory
+
+__all__ = ['DEFAULT_RADIUS_KM', 'FlightSeries', 'SeriesDoses', 'build_series', 'series_doses']
+
+DEFAULT_RADIUS_KM = 50.0
+_NS_PER_DAY = 86_400 * 10**9
+
+
+@dataclass(frozen=True)
+class FlightSeries:
+    """One aircraft's node input signals, one row per recorded stamp.
+
+    Attributes
+    ----------
+    stamp_ns : numpy.ndarray
+        int64 [ns since the epoch, UTC].
+    phase : numpy.ndarray
+        Phase name per row (object array).
+    altitude_m : numpy.ndarray
+        Height above the row's airport [m].
+    n1_pct, mach : numpy.ndarray
+        [% of reference], [-].
+    airport : numpy.ndarray
+        Airport code per row (object array).
+    touchdowns : list of int
+        Rows where the node's touchdown rule fires.
+    legs : list of dict
+        Per detected flight: ``origin``, ``destination``, ``start_ns``, ``end_ns``,
+        ``open_start``, ``open_end``.
+    n1_estimated, mach_estimated, phases_detected : bool
+        Whether any row's N1 / Mach / phase was estimated rather than recorded.
+    """
+
+    icao24: str
+    callsign: str
+    stamp_ns: np.ndarray
+    phase: np.ndarray
+    altitude_m: np.ndarray
+    n1_pct: np.ndarray
+    mach: np.ndarray
+    airport: np.ndarray
+    touchdowns: list[int]
+    legs: list[dict[str, Any]]
+    n1_estimated: bool
+    mach_estimated: bool
+    phases_detected: bool
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.stamp_ns.size)
+
+    @property
+    def airports(self) -> list[str]:
+        """Airports in order of first use."""
+        return list(dict.fromkeys(self.airport.tolist()))
+
+    def streams(self) -> FlightStreams:
+        """The rows as the node's topics (``airport`` only where it changes)."""
+        change = np.ones(len(self), dtype=bool)
+        change[1:] = self.airport[1:] != self.airport[:-1]
+        return FlightStreams({
+            'flight_phase': TopicStream(self.stamp_ns, self.phase.tolist()),
+            'altitude': TopicStream(self.stamp_ns, self.altitude_m),
+            'n1': TopicStream(self.stamp_ns, self.n1_pct),
+            'mach': TopicStream(self.stamp_ns, self.mach),
+            'airport': TopicStream(self.stamp_ns[change], self.airport[change].tolist()),
+        })
+
+    def messages(self) -> int:
+        """Number of messages :meth:`streams` holds."""
+        return 4 * len(self) + int(np.sum(self.airport[1:] != self.airport[:-1])) + 1
+
+
+def _fix(traj: Trajectory, rows: range) -> tuple[float, float] | None:
+    lat, lon = traj.latitude_deg, traj.longitude_deg
+    if lat is None or lon is None:
+        return None
+    for k in rows:
+        if np.isfinite(lat[k]) and np.isfinite(lon[k]):
+            return float(lat[k]), float(lon[k])
+    return None
+
+
+def _leg_airports(traj: Trajectory, environments: EnvironmentSet, flights: list[FlightRun],
+                  radius_km: float) -> list[tuple[str, str]]:
+    n = len(traj)
+    runs = flights or [FlightRun(0, n - 1, True, True)]
+    out = []
+    for f in runs:
+        ends = []
+        for rows in (range(max(f.start - 1, 0), n), range(min(f.end + 1, n - 1), -1, -1)):
+            fix = _fix(traj, rows)
+            hit = environments.nearest(*fix, radius_km) if fix is not None else None
+            ends.append((fix, hit[0] if hit else None))
+        (fa, a), (fb, b) = ends
+        if a is None and b is None:
+            where = (f'first fix {fa[0]:.4f},{fa[1]:.4f} and last fix {fb[0]:.4f},{fb[1]:.4f}'
+                     if fa and fb else 'no latitude/longitude in the recording')
+            raise HpcFoulError(f'airport: no airport of the environments file within '
+                               f'{radius_km:g} km ({where}); give --airport CODE or add the '
+                               'airport with latitude_deg/longitude_deg')
+        out.append((a or b, b or a))
+    return out
+
+
+def _row_airports(traj: Trajectory, flights: list[FlightRun], legs: list[tuple[str, str]],
+                  altitude: np.ndarray) -> np.ndarray:
+    n = len(traj)
+    codes = np.empty(n, dtype=object)
+    if not flights:
+        codes[:] = legs[0][0]
+        return codes
+    codes[:flights[0].start] = legs[0][0]
+    for i, (f, (a, b)) in enumerate(zip(flights, legs)):
+        seg = altitude[f.start:f.end + 1]
+        top = f.start + (int(np.nanargmax(seg)) if np.isfinite(seg).any() else 0)
+        codes[f.start:top + 1] = a
+        stop = flights[i + 1].start if i + 1 < len(flights) else n
+        codes[top + 1:stop] = b
+    return codes
+
+
+def build_series(traj: Trajectory, environments: EnvironmentSet, profile: FlightProfile, *,
+                 airport: str | None = None, radius_km: float = DEFAULT_RADIUS_KM,
+                 rules: PhaseRules | None = None) -> FlightSeries:
+    """The node's input signals of one recording (rules in the module notes)."""
+    if len(traj) < 2:
+        raise HpcFoulError(f'{traj.icao24}: fewer than 2 usable rows (rows need a time and an '
+                           'altitude)')
+    rules = rules or rules_from_profile(profile)
+    t = traj.time_s
+    alt_raw = traj.altitude_m if traj.altitude_m is not None else traj.height_m
+    rate = smoothed_rate(t, traj.vertical_rate_m_s, alt_raw, rules.rate_window_s)
+    detected = traj.phase is None
+    if detected:
+        if traj.groundspeed_m_s is None and traj.onground is None:
+            raise HpcFoulError('--columns: map groundspeed or onground (or phase): phases are '
+                               'detected from them')
+        ground0 = ground_mask(t, traj.groundspeed_m_s, traj.onground, rate, rules)
+        ground, flights = segment_flights(t, alt_raw, ground0, rules)
+    else:
+        ground = np.array([p in GROUND_PHASES for p in traj.phase])
+        flights = [FlightRun(a, b, a == 0, b == len(traj) - 1) for a, b in
+                   true_runs(~ground)]
+    if airport is not None:
+        environments[airport]  # validated: names the configured codes
+        codes = np.full(len(traj), airport, dtype=object)
+        legs = [(airport, airport)] * max(len(flights), 1)
+    else:
+        legs = _leg_airports(traj, environments, flights, radius_km)
+        codes = _row_airports(traj, flights, legs, alt_raw)
+    if traj.altitude_m is not None:
+        elev = np.empty(len(traj))
+        for code in set(codes.tolist()):
+            e = environments[code].elevation_m
+            if e is None:
+                raise HpcFoulError(f'airport {code}: no elevation_m in the environments file; '
+                                   'needed to turn barometric altitude into height above it')
+            elev[codes == code] = e
+        height = traj.altitude_m - elev
+    else:
+        height = traj.height_m.copy()
+    if detected:
+        phase = label_phases(t, height, rate, traj.groundspeed_m_s, traj.n1_pct, ground,
+                             flights, rules)
+    else:
+        phase = np.asarray(traj.phase, dtype=object)
+    on_ground = np.array([p in GROUND_PHASES for p in phase])
+    height = np.where(on_ground, 0.0, np.maximum(height, 0.0))
+    n1 = traj.n1_pct.copy() if traj.n1_pct is not None else np.full(len(traj), np.nan)
+    n1_missing = ~np.isfinite(n1)
+    if n1_missing.any():
+        n1[n1_missing] = scheduled_n1(profile, phase[n1_missing], height[n1_missing])
+    n1 = np.clip(n1, 0.0, 150.0)
+    mach = traj.mach.copy() if traj.mach is not None else np.full(len(traj), np.nan)
+    if traj.cas_m_s is not None:
+        need = ~np.isfinite(mach) & np.isfinite(traj.cas_m_s)
+        pressure_alt = alt_raw if traj.altitude_m is not None else height
+        mach[need] = mach_from_cas(traj.cas_m_s[need], pressure_alt[need])
+    mach_missing = ~np.isfinite(mach)
+    if mach_missing.any():
+        mach[mach_missing] = scheduled_mach(profile, phase[mach_missing].tolist(),
+                                            height[mach_missing])
+    mach = np.clip(mach, 0.0, 1.5)
+    touchdowns = touchdown_indices(traj.stamp_ns, phase, rules.min_airborne_s)
+    leg_info = [{'origin': a, 'destination': b, 'start_ns': int(traj.stamp_ns[f.start]),
+                 'end_ns': int(traj.stamp_ns[f.end]), 'open_start': f.open_start,
+                 'open_end': f.open_end} for f, (a, b) in zip(flights, legs)]
+    dt = np.diff(traj.stamp_ns) * 1e-9
+    info = {'rows': len(traj), 'rows_dropped': traj.rows_dropped,
+            'duplicates': traj.duplicates, 'reordered': traj.reordered,
+            'max_spacing_s': float(dt.max()) if dt.size else 0.0,
+            'median_spacing_s': float(np.median(dt)) if dt.size else 0.0,
+            'n1_estimated_fraction': float(n1_missing.mean()),
+            'airport_given': airport is not None}
+    return FlightSeries(traj.icao24, traj.callsign, traj.stamp_ns, phase, height, n1, mach,
+                        codes, touchdowns, leg_info, bool(n1_missing.any()),
+                        bool(mach_missing.any()), detected, info)
+
+
+@dataclass(frozen=True)
+class SeriesDoses:
+    """Per-flight doses of a series [mg]; ``pending_mg``: after the last touchdown."""
+
+    flights_mg: list[float]
+    touchdown_ns: list[int]
+    phases_mg: list[dict[str, float]]
+    pending_mg: float
+    gaps: int
+    seasons: list[str]
+
+
+def series_doses(series: FlightSeries, engine: EngineParameters, flow: MassFlowModel,
+                 environments: EnvironmentSet, *, season: str = 'auto',
+                 max_sample_gap_s: float = 10.0) -> SeriesDoses:
+    """Layer 1 dose per flight of a series, by the node's rules (module notes).
+
+    ``season``: ``'auto'`` (the UTC date of each row, as the node) or a fixed season.
+    """
+    n = len(series)
+    st = series.stamp_ns
+    if season == 'auto':
+        days = st // _NS_PER_DAY
+        seasons = np.empty(n, dtype=object)
+        for d in np.unique(days):
+            seasons[days == d] = season_from_stamp_ns(int(d) * _NS_PER_DAY)
+    else:
+        if season not in SEASONS:
+            raise HpcFoulError(f'season: {season!r} is not auto or one of {", ".join(SEASONS)}')
+        seasons = np.full(n, season, dtype=object)
+    rate = np.zeros(n)
+    keys = np.array([f'{a}|{s}' for a, s in zip(series.airport, seasons)], dtype=object)
+    for key in np.unique(keys):
+        code, s = key.split('|')
+        m = keys == key
+        rate[m] = dose_rate_kg_s(engine, flow, environments[code], s, series.altitude_m[m],
+                                 series.mach[m], series.n1_pct[m])
+    dt = np.diff(st) * 1e-9
+    gap = np.concatenate([dt > max_sample_gap_s, [False]])
+    rate = np.where(gap, 0.0, rate)  # the node's gap rule: not integrated
+    time_s = (st - st[0]) * 1e-9
+    bounds = [0, *series.touchdowns, n - 1]
+    doses, phases, tds, sea = [], [], [], []
+    for i in range(len(bounds) - 1):
+        a, b = bounds[i], bounds[i + 1]
+        part = {k: v * KG_TO_MG for k, v in integrate_held(
+            time_s[a:b + 1], rate[a:b + 1], series.phase[a:b + 1].tolist()).items()}
+        total = float(sum(part.values()))
+        if i < len(series.touchdowns):
+            doses.append(total)
+            phases.append(part)
+            tds.append(int(st[b]))
+            sea.append(str(seasons[b]))
+        else:
+            pending = total
+    return SeriesDoses(doses, tds, phases, pending, int(gap.sum()), sea)

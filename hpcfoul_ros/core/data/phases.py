@@ -1,0 +1,315 @@
+"""Flight-phase detection for recordings without a phase signal (ADS-B, many QAR exports).
+
+Pure numpy; every threshold is a field of :class:`PhaseRules`. The rules, in order:
+
+1. **Ground or air per sample.** Ground speed below ``taxi_speed_m_s`` (50 kt: no
+   airliner flies that slow) is ground, at or above it air; where a row has no ground
+   speed the ``onground`` discrete decides; where it has neither, the state of the
+   previous row holds (the first known state for leading rows). The takeoff and landing
+   rolls (on the runway, above 50 kt) therefore belong to the flight.
+2. **A ground run must be real.** A run of ground rows inside the recording that lasts
+   less than ``min_ground_s`` is a ground contact only when ``onground`` confirms it on
+   one of its rows, and any ground run whose median smoothed vertical rate exceeds
+   ``max_ground_vertical_rate_m_s`` is not one: a single bad ground-speed value in flight
+   never lands the aircraft.
+3. **An air run must be a flight.** An air run between two ground runs whose altitude
+   spans less than ``min_flight_climb_m`` (a rejected takeoff, a fast taxi) is ground.
+   An air run at the start or the end of the recording is always a flight: the
+   recording started airborne or ended in flight, and that partial flight is kept (it
+   has no touchdown until a ground contact is recorded).
+4. **Ground phases.** ``parked`` where N1 is below ``engine_off_n1_pct`` (where N1 is
+   recorded), else where the aircraft stood still (below ``stopped_speed_m_s``) for at
+   least ``park_after_s`` (ground speed averaged over 60 s, so receiver jitter of a
+   standing aircraft does not break the stop). Ground rows after a flight are
+   ``taxi_in`` up to the first parked row, rows before a flight ``taxi_out`` from the
+   last parked row; a ground run between two flights with no parked row is split at
+   its middle (in time).
+5. **Airborne phases** from the height above the airport and the vertical rate
+   (reported rate averaged over ``rate_window_s``, else the altitude slope over the same
+   window): ``takeoff`` from the start of the roll until the height reaches
+   ``takeoff_top_m``, the aircraft descends, or it flies level for ``level_off_s``;
+   after that climbing (rate > ``climb_rate_m_s``) is ``climb``, descending is
+   ``descent`` above ``approach_top_m``, ``approach`` above ``landing_top_m`` and
+   ``landing`` below; level flight is ``cruise`` above ``approach_top_m`` and below it
+   keeps the last sense (after a descent ``approach``/``landing``, else ``climb``). A
+   go-around or a low pass thus goes approach/landing -> climb without a ground phase.
+6. **Touchdowns** follow the node's rule on the labels (:func:`touchdown_indices`): the
+   first ground phase after an airborne stint of at least ``min_airborne_s``. With rule
+   1-3 a touchdown needs recorded ground contact: a low pass, a go-around or a
+   recording that ends on final never produces one.
+
+The default heights come from the flight profile's phase boundaries (Table
+flight_profile: takeoff ends at 1600 m, approach starts at 1000 m, landing at 250 m),
+so the estimated N1 schedule (:mod:`.n1_schedule`) reads the same ramps the paper uses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..chain.flight_profile import GROUND_PHASES, FlightProfile
+from ..errors import HpcFoulError
+
+__all__ = [
+    'FlightRun',
+    'PhaseRules',
+    'ground_mask',
+    'label_phases',
+    'rules_from_profile',
+    'segment_flights',
+    'smoothed_rate',
+    'touchdown_indices',
+    'true_runs',
+    'window_mean',
+]
+
+KT = 1852.0 / 3600.0  # [m/s]
+
+
+@dataclass(frozen=True)
+class PhaseRules:
+    """Thresholds of the phase rules (module notes); SI units [m], [s], [m/s], [%]."""
+
+    taxi_speed_m_s: float = 50.0 * KT
+    stopped_speed_m_s: float = 5.0 * KT
+    park_after_s: float = 600.0
+    engine_off_n1_pct: float = 15.0
+    min_ground_s: float = 20.0
+    max_ground_vertical_rate_m_s: float = 2.5
+    min_flight_climb_m: float = 150.0
+    climb_rate_m_s: float = 1.5
+    descent_rate_m_s: float = -1.5
+    rate_window_s: float = 30.0
+    level_off_s: float = 60.0
+    takeoff_top_m: float = 1600.0
+    approach_top_m: float = 1000.0
+    landing_top_m: float = 250.0
+    min_airborne_s: float = 60.0
+
+
+def rules_from_profile(profile: FlightProfile, **overrides: float) -> PhaseRules:
+    """:class:`PhaseRules` whose phase heights are the profile's phase boundaries."""
+    tops = {}
+    for seg in profile.segments:
+        if seg.time_s is None:
+            continue
+        if seg.name == 'takeoff':
+            tops['takeoff_top_m'] = float(seg.altitude_m[-1])
+        elif seg.name == 'approach':
+            tops['approach_top_m'] = float(seg.altitude_m[0])
+        elif seg.name == 'landing':
+            tops['landing_top_m'] = float(seg.altitude_m[0])
+    tops.update(overrides)
+    return PhaseRules(**tops)
+
+
+@dataclass(frozen=True)
+class FlightRun:
+    """Rows ``start..end`` (inclusive) of one flight; ``open_*``: at the recording's edge."""
+
+    start: int
+    end: int
+    open_start: bool
+    open_end: bool
+
+
+def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Inclusive (start, end) of the runs of True in ``mask``."""
+    m = np.concatenate([[False], mask.astype(bool), [False]])
+    d = np.flatnonzero(np.diff(m.astype(np.int8)))
+    return [(int(a), int(b) - 1) for a, b in zip(d[::2], d[1::2])]
+
+
+def window_mean(time_s: np.ndarray, values: np.ndarray, window_s: float) -> np.ndarray:
+    """Mean of the finite ``values`` within ``time +- window_s/2`` (NaN where none)."""
+    t = np.asarray(time_s, float)
+    half = 0.5 * window_s
+    lo = np.searchsorted(t, t - half, side='left')
+    hi = np.searchsorted(t, t + half, side='right')
+    v = np.asarray(values, float)
+    ok = np.isfinite(v)
+    cs = np.concatenate([[0.0], np.cumsum(np.where(ok, v, 0.0))])
+    cn = np.concatenate([[0], np.cumsum(ok)])
+    count = cn[hi] - cn[lo]
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return np.where(count > 0, (cs[hi] - cs[lo]) / np.maximum(count, 1), np.nan)
+
+
+def smoothed_rate(time_s: np.ndarray, vertical_rate_m_s: np.ndarray | None,
+                  altitude_m: np.ndarray, window_s: float) -> np.ndarray:
+    """Vertical rate averaged over ``time +- window_s/2`` [m/s] (spacing-independent).
+
+    The mean of the reported rates in the window; where none is reported, the
+    altitude slope over the window (altitude interpolated in time).
+    """
+    t = np.asarray(time_s, float)
+    half = 0.5 * window_s
+    if vertical_rate_m_s is not None:
+        out = window_mean(t, vertical_rate_m_s, window_s)
+    else:
+        out = np.full(t.size, np.nan)
+    need = ~np.isfinite(out)
+    if need.any():
+        ok = np.isfinite(altitude_m)
+        if ok.sum() >= 2:
+            ta, ha = t[ok], np.asarray(altitude_m, float)[ok]
+            a = np.maximum(t[need] - half, ta[0])
+            b = np.minimum(t[need] + half, ta[-1])
+            span = b - a
+            with np.errstate(invalid='ignore', divide='ignore'):
+                slope = (np.interp(b, ta, ha) - np.interp(a, ta, ha)) / span
+            out[need] = np.where(span > 0, slope, 0.0)
+        else:
+            out[need] = 0.0
+    return out
+
+
+def ground_mask(time_s: np.ndarray, groundspeed_m_s: np.ndarray | None,
+                onground: np.ndarray | None, rate_m_s: np.ndarray,
+                rules: PhaseRules) -> np.ndarray:
+    """Rules 1 and 2: True where the aircraft is on the ground."""
+    n = len(time_s)
+    g = np.full(n, np.nan)
+    if groundspeed_m_s is not None:
+        ok = np.isfinite(groundspeed_m_s)
+        g[ok] = (groundspeed_m_s[ok] < rules.taxi_speed_m_s).astype(float)
+    if onground is not None:
+        fill = ~np.isfinite(g) & np.isfinite(onground)
+        g[fill] = onground[fill]
+    known = np.flatnonzero(np.isfinite(g))
+    if known.size == 0:
+        raise HpcFoulError('no row has a ground speed or an on-ground value: ground and air '
+                           'cannot be told apart')
+    idx = np.maximum.accumulate(np.where(np.isfinite(g), np.arange(n), -1))
+    idx[idx < 0] = known[0]
+    ground = g[idx] > 0.5
+    for a, b in true_runs(ground):
+        inner = a > 0 and b < n - 1
+        short = time_s[b] - time_s[a] < rules.min_ground_s
+        confirmed = onground is not None and bool(np.any(onground[a:b + 1] == 1.0))
+        steep = float(np.median(np.abs(rate_m_s[a:b + 1]))) > rules.max_ground_vertical_rate_m_s
+        if steep or (inner and short and not confirmed):
+            ground[a:b + 1] = False
+    return ground
+
+
+def segment_flights(time_s: np.ndarray, altitude_m: np.ndarray, ground: np.ndarray,
+                    rules: PhaseRules) -> tuple[np.ndarray, list[FlightRun]]:
+    """Rule 3: the final ground mask and the flights (air runs that are flights)."""
+    ground = ground.copy()
+    n = len(time_s)
+    flights = []
+    for a, b in true_runs(~ground):
+        open_start, open_end = a == 0, b == n - 1
+        if not (open_start or open_end):
+            span = altitude_m[max(a - 1, 0):b + 2]
+            span = span[np.isfinite(span)]
+            if span.size == 0 or float(span.max() - span.min()) < rules.min_flight_climb_m:
+                ground[a:b + 1] = True
+                continue
+        flights.append(FlightRun(a, b, open_start, open_end))
+    return ground, flights
+
+
+def _parked(time_s: np.ndarray, groundspeed_m_s: np.ndarray | None, n1_pct: np.ndarray | None,
+            ground: np.ndarray, rules: PhaseRules) -> np.ndarray:
+    n = len(time_s)
+    parked = np.zeros(n, dtype=bool)
+    if groundspeed_m_s is not None:  # ground speed averaged over a minute: receiver jitter
+        speed = window_mean(time_s, np.where(ground, groundspeed_m_s, np.nan), 60.0)
+        still = ground & (np.nan_to_num(speed, nan=np.inf) < rules.stopped_speed_m_s)
+        for a, b in true_runs(still):
+            if time_s[b] - time_s[a] >= rules.park_after_s:
+                parked[a:b + 1] = True
+    if n1_pct is not None:
+        ok = np.isfinite(n1_pct) & ground
+        parked[ok] = n1_pct[ok] < rules.engine_off_n1_pct
+    return parked
+
+
+def label_phases(time_s: np.ndarray, height_m: np.ndarray, rate_m_s: np.ndarray,
+                 groundspeed_m_s: np.ndarray | None, n1_pct: np.ndarray | None,
+                 ground: np.ndarray, flights: list[FlightRun],
+                 rules: PhaseRules) -> np.ndarray:
+    """Rules 4 and 5: one phase name per row (object array)."""
+    n = len(time_s)
+    labels = np.empty(n, dtype=object)
+    parked = _parked(time_s, groundspeed_m_s, n1_pct, ground, rules)
+    for a, b in true_runs(ground):
+        after_flight, before_flight = a > 0, b < n - 1
+        p = np.flatnonzero(parked[a:b + 1])
+        if p.size:
+            labels[a:b + 1] = 'parked'
+            labels[a:a + p[0]] = 'taxi_in' if after_flight else 'taxi_out'
+            labels[a + p[-1] + 1:b + 1] = 'taxi_out' if before_flight or not after_flight \
+                else 'taxi_in'
+        elif after_flight and before_flight:
+            mid = np.searchsorted(time_s[a:b + 1], 0.5 * (time_s[a] + time_s[b]), 'right')
+            labels[a:a + mid] = 'taxi_in'
+            labels[a + mid:b + 1] = 'taxi_out'
+        else:
+            labels[a:b + 1] = 'taxi_in' if after_flight else 'taxi_out'
+    up, down = rules.climb_rate_m_s, rules.descent_rate_m_s
+    for f in flights:
+        takeoff = not f.open_start
+        sense = 'down' if rate_m_s[f.start] < down else 'up'
+        level_since = None
+        for k in range(f.start, f.end + 1):
+            h, v = height_m[k], rate_m_s[k]
+            climbing, descending = v > up, v < down
+            if climbing:
+                sense = 'up'
+            elif descending:
+                sense = 'down'
+            if takeoff:
+                if climbing or descending or h < 100.0:
+                    level_since = None
+                elif level_since is None:
+                    level_since = time_s[k]
+                if (h >= rules.takeoff_top_m or (descending and h >= 100.0)
+                        or (level_since is not None
+                            and time_s[k] - level_since >= rules.level_off_s)):
+                    takeoff = False
+                else:
+                    labels[k] = 'takeoff'
+                    continue
+            if climbing:
+                labels[k] = 'climb'
+            elif descending or sense == 'down':
+                if h >= rules.approach_top_m:
+                    labels[k] = 'descent' if descending else 'cruise'
+                else:
+                    labels[k] = 'approach' if h >= rules.landing_top_m else 'landing'
+            else:
+                labels[k] = 'cruise' if h >= rules.approach_top_m else 'climb'
+    return labels
+
+
+def touchdown_indices(stamp_ns: np.ndarray, phases: np.ndarray | list[str],
+                      min_airborne_s: float) -> list[int]:
+    """Rows where the node's touchdown rule fires (DESIGN.md s.5) on a phase sequence.
+
+    The first ground phase after an airborne stint of at least ``min_airborne_s``
+    [s]; the same rule as :class:`hpcfoul_ros.core.streaming.tracker.EngineTracker`
+    applied to one phase sample per row (a test checks both agree).
+    """
+    out = []
+    previous = None
+    since = None
+    for k, phase in enumerate(phases):
+        if phase == previous:
+            continue
+        airborne_before = previous is not None and previous not in GROUND_PHASES
+        previous = phase
+        if phase not in GROUND_PHASES:
+            if since is None:
+                since = int(stamp_ns[k])
+            continue
+        start, since = since, None
+        if start is None or not airborne_before:
+            continue
+        if (int(stamp_ns[k]) - start) * 1e-9 >= min_airborne_s:
+            out.append(k)
+    return out

@@ -1,0 +1,422 @@
+"""Recorded flights in: ADS-B state vectors and QAR/FDR tables as SI arrays (DESIGN.md s.9).
+
+Input is a mapping of column name -> values as a file reader hands them over: a list of
+strings (CSV; an empty cell is a missing value), or a numpy array (Parquet: float with
+NaN for nulls, bool, ``datetime64``), or a list with ``None`` for nulls. Output is one
+:class:`Trajectory` per aircraft, in SI, sorted by time, one row per time stamp.
+
+Two layouts:
+
+``adsb``
+    The OpenSky state-vector layout used by the ``traffic`` library: ``timestamp``
+    (ISO-8601, UTC when no offset is given; or epoch seconds or milliseconds: numbers
+    below 1e11 are seconds (before the year 5138), numbers from 1e11 up are milliseconds
+    (after 1973-03-03); a column mixing both is refused), ``icao24``, ``callsign``,
+    ``latitude``, ``longitude`` [deg], ``altitude`` [ft, barometric, above mean sea
+    level], ``groundspeed`` [kt], ``vertical_rate`` [ft/min], optional ``onground``
+    (bool) and ``track`` [deg]. Other columns are ignored.
+``table``
+    A QAR/FDR export with the user's column names and units: a column map
+    ``quantity -> column`` and a unit for every quantity that has one (:data:`UNITS`).
+    Required: ``time`` and one of ``altitude`` (above mean sea level, barometric) or
+    ``height`` (above the airport); optional ``groundspeed``, ``vertical_rate``,
+    ``onground`` (air/ground discrete: true/1 = on the ground), ``n1``, ``mach``,
+    ``cas``, ``phase`` (the node's phase names), ``latitude``, ``longitude``. Nothing
+    is guessed: a missing required column, a mapped column absent from the file, an
+    unknown quantity or unit, or a missing unit is refused with one line naming it.
+
+Messy rows are not bad input: rows without a time or an altitude, or with an altitude
+outside [-2000, 60000] ft, are dropped and counted; rows out of time order are sorted;
+of rows with the same time stamp the first is kept and the others counted. A value that
+is not a number in a numeric column is refused (one line naming column and row).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ..chain.flight_profile import PHASES
+from ..errors import HpcFoulError
+
+__all__ = [
+    'ADSB_COLUMNS',
+    'TABLE_QUANTITIES',
+    'UNITS',
+    'Trajectory',
+    'adsb_trajectories',
+    'parse_column_map',
+    'table_trajectory',
+]
+
+FT = 0.3048  # international foot [m]
+KT = 1852.0 / 3600.0  # knot [m/s]
+_NS = 1_000_000_000
+#: Required (True) and optional (False) columns of the ``adsb`` layout.
+ADSB_COLUMNS: dict[str, bool] = {
+    'timestamp': True, 'icao24': True, 'callsign': True, 'latitude': True, 'longitude': True,
+    'altitude': True, 'groundspeed': True, 'vertical_rate': True, 'onground': False,
+    'track': False,
+}
+_LENGTH = {'ft': FT, 'm': 1.0}
+_SPEED = {'kt': KT, 'm_s': 1.0, 'km_h': 1.0 / 3.6}
+#: Units accepted per ``table`` quantity -> factor to SI (None: no unit is taken).
+UNITS: dict[str, dict[str, float | str] | None] = {
+    'time': {'iso': 'iso', 'epoch_s': 1e9, 'epoch_ms': 1e6, 'epoch_us': 1e3, 'epoch_ns': 1.0},
+    'altitude': _LENGTH,
+    'height': _LENGTH,
+    'groundspeed': _SPEED,
+    'cas': _SPEED,
+    'vertical_rate': {'ft_min': FT / 60.0, 'm_s': 1.0},
+    'n1': {'pct': 1.0},
+    'latitude': {'deg': 1.0},
+    'longitude': {'deg': 1.0},
+    'mach': None,
+    'onground': None,
+    'phase': None,
+}
+TABLE_QUANTITIES: tuple[str, ...] = tuple(UNITS)
+_ALT_RANGE_M = (-2000.0 * FT, 60000.0 * FT)
+_TRUE = frozenset({'1', 'true', 't', 'yes', 'y'})
+_FALSE = frozenset({'0', 'false', 'f', 'no', 'n'})
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One aircraft's recording in SI, sorted by time, one row per stamp.
+
+    Attributes
+    ----------
+    stamp_ns : numpy.ndarray
+        int64 time stamps [ns since the Unix epoch, UTC], strictly increasing.
+    altitude_m : numpy.ndarray or None
+        Barometric altitude above mean sea level [m] (ADS-B, table ``altitude``).
+    height_m : numpy.ndarray or None
+        Height above the airport [m] (table ``height``).
+    groundspeed_m_s, vertical_rate_m_s, cas_m_s : numpy.ndarray or None
+        [m/s]; NaN where a row has no value.
+    onground : numpy.ndarray or None
+        1.0 on the ground, 0.0 airborne, NaN unknown.
+    n1_pct, mach : numpy.ndarray or None
+        [% of reference], [-].
+    latitude_deg, longitude_deg : numpy.ndarray or None
+        [deg].
+    phase : list of str or None
+        Recorded phase names (table ``phase``).
+    rows_dropped, duplicates : int
+        Rows dropped (no time/altitude, implausible altitude) and repeated stamps dropped.
+    reordered : bool
+        Whether the rows were out of time order.
+    """
+
+    icao24: str
+    callsign: str
+    stamp_ns: np.ndarray
+    altitude_m: np.ndarray | None = None
+    height_m: np.ndarray | None = None
+    groundspeed_m_s: np.ndarray | None = None
+    vertical_rate_m_s: np.ndarray | None = None
+    onground: np.ndarray | None = None
+    n1_pct: np.ndarray | None = None
+    mach: np.ndarray | None = None
+    cas_m_s: np.ndarray | None = None
+    latitude_deg: np.ndarray | None = None
+    longitude_deg: np.ndarray | None = None
+    phase: list[str] | None = None
+    rows_dropped: int = 0
+    duplicates: int = 0
+    reordered: bool = False
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.stamp_ns.size)
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """Seconds since the first stamp [s]."""
+        return (self.stamp_ns - self.stamp_ns[0]) * 1e-9 if len(self) else np.zeros(0)
+
+
+# ------------------------------------------------------------------ cells
+_NULLS = frozenset({'', 'nan', 'NaN', 'null', 'NULL', 'None'})
+
+
+def _missing(v: Any) -> bool:
+    if v is None:
+        return True
+    if isinstance(v, str):
+        return v.strip() in _NULLS
+    return isinstance(v, float) and math.isnan(v)
+
+
+def _numbers(name: str, values: Any) -> np.ndarray:
+    """Float array of a numeric column, NaN for missing cells; refuse non-numbers."""
+    if isinstance(values, np.ndarray) and values.dtype.kind in 'fiub':
+        return values.astype(float)
+    try:  # fast path: every cell a number (or 'nan')
+        return np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        pass
+    out = np.empty(len(values))
+    for i, v in enumerate(values):
+        if _missing(v):
+            out[i] = np.nan
+            continue
+        try:
+            out[i] = float(v)
+        except (TypeError, ValueError):
+            raise HpcFoulError(f'column {name}: row {i + 1}: {str(v)[:40]!r} is not a '
+                               'number') from None
+    return out
+
+
+def _strings(values: Any) -> list[str]:
+    out = []
+    for v in values:
+        if isinstance(v, str):
+            text = v.strip()
+            out.append('' if text in _NULLS else text)
+        else:
+            out.append('' if _missing(v) else str(v).strip())
+    return out
+
+
+def _booleans(name: str, values: Any) -> np.ndarray:
+    """1.0 / 0.0 / NaN of an on-ground discrete (true/false, 1/0, yes/no)."""
+    if isinstance(values, np.ndarray) and values.dtype.kind in 'fiub':
+        arr = values.astype(float)
+        bad = np.isfinite(arr) & (arr != 0.0) & (arr != 1.0)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise HpcFoulError(f'column {name}: row {i + 1}: {arr[i]!r} is not 0/1 or true/false')
+        return arr
+    out = np.empty(len(values))
+    for i, v in enumerate(values):
+        if _missing(v):
+            out[i] = np.nan
+            continue
+        text = str(v).strip().lower()
+        if text in _TRUE:
+            out[i] = 1.0
+        elif text in _FALSE:
+            out[i] = 0.0
+        else:
+            try:
+                out[i] = {1.0: 1.0, 0.0: 0.0}[float(text)]
+            except (ValueError, KeyError):
+                raise HpcFoulError(f'column {name}: row {i + 1}: {str(v)[:40]!r} is not '
+                                   '0/1 or true/false') from None
+    return out
+
+
+def _iso_ns(name: str, i: int, text: str) -> int:
+    try:
+        when = _dt.datetime.fromisoformat(text.replace('Z', '+00:00'))
+    except ValueError:
+        raise HpcFoulError(f'column {name}: row {i + 1}: {text[:40]!r} is not an ISO-8601 '
+                           'date-time') from None
+    if when.tzinfo is None:
+        when = when.replace(tzinfo=_dt.UTC)
+    delta = when - _dt.datetime(1970, 1, 1, tzinfo=_dt.UTC)
+    return (delta.days * 86400 + delta.seconds) * _NS + delta.microseconds * 1000
+
+
+def _stamps(name: str, values: Any, unit: str) -> np.ndarray:
+    """int64 stamps [ns]; missing cells -> -1 (dropped later).
+
+    ``unit``: ``iso``, ``epoch_s``/``_ms``/``_us``/``_ns``, or ``adsb`` (ISO strings, or
+    epoch seconds/milliseconds by magnitude, see the module notes).
+    """
+    if isinstance(values, np.ndarray) and values.dtype.kind == 'M':
+        ns = values.astype('datetime64[ns]').astype(np.int64)
+        return np.where(np.isnat(values), -1, ns)
+    if isinstance(values, np.ndarray) and values.dtype.kind in 'fiu':
+        nums, strs = values.astype(float), None
+    else:
+        strs = _strings(values)
+        if unit == 'iso':
+            nums = None
+        else:
+            nums = np.full(len(strs), np.nan)
+            for i, s in enumerate(strs):
+                if not s:
+                    continue
+                try:
+                    nums[i] = float(s)
+                except ValueError:
+                    if unit != 'adsb':
+                        raise HpcFoulError(f'column {name}: row {i + 1}: {s[:40]!r} is not '
+                                           f'a number ({unit})') from None
+                    nums = None
+                    break
+    if nums is None:
+        if strs is None:
+            raise HpcFoulError(f'column {name}: numbers, but the unit is iso')
+        return np.array([_iso_ns(name, i, s) if s else -1 for i, s in enumerate(strs)],
+                        dtype=np.int64)
+    ok = np.isfinite(nums)
+    if unit == 'adsb':
+        big = nums[ok] >= 1e11
+        if big.any() and not big.all():
+            raise HpcFoulError(f'column {name}: mixes epoch seconds (< 1e11) and milliseconds '
+                               '(>= 1e11)')
+        factor = 1e6 if big.any() else 1e9
+    else:
+        factor = float(UNITS['time'][unit])  # type: ignore[index]
+    if np.any(nums[ok] < 0):
+        raise HpcFoulError(f'column {name}: negative epoch time (before 1970-01-01)')
+    out = np.full(nums.size, -1, dtype=np.int64)
+    out[ok] = np.rint(nums[ok] * factor).astype(np.int64)
+    return out
+
+
+# ---------------------------------------------------------------- assembly
+def _finish(stamp: np.ndarray, cols: dict[str, Any], icao24: str, callsign: str,
+            ) -> Trajectory:
+    """Drop unusable rows, sort by time, drop repeated stamps, build the Trajectory."""
+    alt = cols.get('altitude_m')
+    ref = alt if alt is not None else cols['height_m']
+    lo, hi = _ALT_RANGE_M
+    keep = (stamp >= 0) & np.isfinite(ref) & (ref >= lo) & (ref <= hi)
+    dropped = int(keep.size - keep.sum())
+    idx = np.flatnonzero(keep)
+    order = idx[np.argsort(stamp[idx], kind='stable')]
+    reordered = bool(np.any(np.diff(stamp[idx]) < 0))
+    s = stamp[order]
+    first = np.ones(s.size, dtype=bool)
+    first[1:] = s[1:] != s[:-1]
+    rows = order[first]
+    out: dict[str, Any] = {}
+    for key, v in cols.items():
+        if v is None:
+            out[key] = None
+        elif isinstance(v, list):
+            out[key] = [v[i] for i in rows]
+        else:
+            out[key] = v[rows]
+    return Trajectory(icao24=icao24, callsign=callsign, stamp_ns=stamp[rows], **out,
+                      rows_dropped=dropped, duplicates=int(s.size - rows.size),
+                      reordered=reordered)
+
+
+def _column_lengths(columns: Mapping[str, Any]) -> int:
+    sizes = {len(v) for v in columns.values()}
+    if len(sizes) > 1:
+        raise HpcFoulError('columns have different lengths')
+    return sizes.pop() if sizes else 0
+
+
+def adsb_trajectories(columns: Mapping[str, Any], icao24: str | None = None,
+                      ) -> dict[str, Trajectory]:
+    """Trajectories of the ``adsb`` layout, one per ``icao24`` (or only ``icao24``)."""
+    for name, required in ADSB_COLUMNS.items():
+        if required and name not in columns:
+            raise HpcFoulError(f'adsb: missing required column {name} (the file has: '
+                               f'{", ".join(list(columns)[:12])})')
+    n = _column_lengths(columns)
+    ids = [s.lower() for s in _strings(columns['icao24'])]
+    wanted = sorted({i for i in ids if i})
+    if icao24 is not None:
+        key = icao24.strip().lower()
+        if key not in wanted:
+            raise HpcFoulError(f'--icao24: {icao24!r} is not in the file (it has: '
+                               f'{", ".join(wanted[:10])}{" ..." if len(wanted) > 10 else ""})')
+        wanted = [key]
+    stamp = _stamps('timestamp', columns['timestamp'], 'adsb')
+    calls = _strings(columns['callsign'])
+    base = {
+        'altitude_m': _numbers('altitude', columns['altitude']) * FT,
+        'groundspeed_m_s': _numbers('groundspeed', columns['groundspeed']) * KT,
+        'vertical_rate_m_s': _numbers('vertical_rate', columns['vertical_rate']) * (FT / 60.0),
+        'latitude_deg': _numbers('latitude', columns['latitude']),
+        'longitude_deg': _numbers('longitude', columns['longitude']),
+        'onground': (_booleans('onground', columns['onground']) if 'onground' in columns
+                     else None),
+    }
+    id_arr = np.asarray(ids, dtype=object) if n else np.zeros(0, dtype=object)
+    out = {}
+    for key in wanted:
+        rows = np.flatnonzero(id_arr == key)
+        cols = {k: (None if v is None else v[rows]) for k, v in base.items()}
+        names = [calls[i] for i in rows if calls[i]]
+        out[key] = _finish(stamp[rows], cols, key, names[0] if names else '')
+    if not out:
+        raise HpcFoulError('adsb: no row has an icao24')
+    return out
+
+
+def parse_column_map(text: str | None, what: str) -> dict[str, str]:
+    """``'a=x,b=y'`` -> ``{'a': 'x', 'b': 'y'}`` (``what`` names the option in errors)."""
+    out: dict[str, str] = {}
+    for part in (text or '').split(','):
+        if not part.strip():
+            continue
+        key, sep, value = part.partition('=')
+        key, value = key.strip(), value.strip()
+        if not sep or not key or not value:
+            raise HpcFoulError(f'{what}: {part.strip()!r} is not QUANTITY=VALUE')
+        if key in out:
+            raise HpcFoulError(f'{what}: {key} given twice')
+        out[key] = value
+    return out
+
+
+def table_trajectory(columns: Mapping[str, Any], column_map: Mapping[str, str],
+                     units: Mapping[str, str], name: str = 'table') -> Trajectory:
+    """The :class:`Trajectory` of a QAR/FDR table (column map and units: module notes)."""
+    for q in column_map:
+        if q not in UNITS:
+            raise HpcFoulError(f'--columns: unknown quantity {q!r}; expected one of '
+                               f'{", ".join(TABLE_QUANTITIES)}')
+    for q in units:
+        if q not in UNITS:
+            raise HpcFoulError(f'--units: unknown quantity {q!r}; expected one of '
+                               f'{", ".join(q for q, u in UNITS.items() if u)}')
+        if q not in column_map:
+            raise HpcFoulError(f'--units: {q} has a unit but no column in --columns')
+    if 'time' not in column_map:
+        raise HpcFoulError('--columns: missing required column time (map it: time=NAME)')
+    if ('altitude' in column_map) == ('height' in column_map):
+        raise HpcFoulError('--columns: map exactly one of altitude (above mean sea level) or '
+                           'height (above the airport)')
+    for q, col in column_map.items():
+        if col not in columns:
+            raise HpcFoulError(f'--columns {q}={col}: the file has no column {col!r} (it has: '
+                               f'{", ".join(list(columns)[:12])})')
+        accepted = UNITS[q]
+        unit = units.get(q)
+        if accepted is None:
+            if unit is not None:
+                raise HpcFoulError(f'--units {q}={unit}: {q} takes no unit')
+        elif unit is None:
+            raise HpcFoulError(f'--units: no unit for {q} (give {q}=' + '|'.join(accepted) + ')')
+        elif unit not in accepted:
+            raise HpcFoulError(f'--units {q}={unit}: unknown unit; {q} takes '
+                               f'{", ".join(accepted)}')
+    _column_lengths({c: columns[c] for c in column_map.values()})
+    stamp = _stamps(column_map['time'], columns[column_map['time']], units['time'])
+    cols: dict[str, Any] = {}
+    for q, key in (('altitude', 'altitude_m'), ('height', 'height_m'),
+                   ('groundspeed', 'groundspeed_m_s'), ('vertical_rate', 'vertical_rate_m_s'),
+                   ('cas', 'cas_m_s'), ('n1', 'n1_pct'), ('mach', 'mach'),
+                   ('latitude', 'latitude_deg'), ('longitude', 'longitude_deg')):
+        if q in column_map:
+            factor = 1.0 if UNITS[q] is None else float(UNITS[q][units[q]])  # type: ignore
+            cols[key] = _numbers(column_map[q], columns[column_map[q]]) * factor
+    if 'onground' in column_map:
+        cols['onground'] = _booleans(column_map['onground'], columns[column_map['onground']])
+    if 'phase' in column_map:
+        phases = _strings(columns[column_map['phase']])
+        for i, p in enumerate(phases):
+            if p and p not in PHASES:
+                raise HpcFoulError(f'column {column_map["phase"]}: row {i + 1}: {p[:40]!r} is '
+                                   f'not one of {", ".join(PHASES)}')
+        stamp = np.where(np.array([not p for p in phases], dtype=bool), -1, stamp)
+        cols['phase'] = phases
+    traj = _finish(stamp, cols, name, name)
+    return replace(traj, extra={'columns': dict(column_map), 'units': dict(units)})

@@ -1,0 +1,140 @@
+"""``hpcfoul import``, ``replay --table``, ``dose --trajectory``, ``routes --trajectories``.
+
+Fixtures: test/data/flightdata/ (made by test/flightdata_fixtures.py, checked here to be
+exactly what the generator makes). The agreement tests compare three paths that share
+no integration code: the tracker replaying the imported bag (float32 N1/Mach topics,
+DESIGN.md s.5), the tracker fed from the file, and the vectorised Layer 1 dose
+(core/chain/dose.py) of ``dose --trajectory``.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hpcfoul_ros.cli import main
+from hpcfoul_ros.core.data.adsb_synthesis import QAR_COLUMNS, QAR_UNITS
+from hpcfoul_ros.flight_files import read_columns, write_columns
+
+from .flightdata_fixtures import DATA_DIR, fixtures
+
+ADSB = DATA_DIR / 'adsb_rak_lpa_jja.csv'
+TWO = DATA_DIR / 'adsb_two_aircraft_djf.csv'
+QAR = DATA_DIR / 'qar_pek_mam.csv'
+QAR_ARGS = ['--format', 'table', '--airport', 'PEK',
+            '--columns', ','.join(f'{k}={v}' for k, v in QAR_COLUMNS.items()),
+            '--units', ','.join(f'{k}={v}' for k, v in QAR_UNITS.items())]
+# float32 N1/Mach in the bag (std_msgs/Float32) vs float64 from the file: ~1e-7 relative.
+BAG_RTOL = 1e-6
+
+
+def run(capsys, *argv):
+    code = main([*map(str, argv), '--json'])
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    return json.loads(cap.out)
+
+
+def fail(capsys, *argv):
+    code = main([*map(str, argv)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count('\n') == 1
+    return err
+
+
+def test_fixtures_match_the_generator():
+    for name, syn in fixtures().items():
+        got = read_columns(DATA_DIR / name)
+        assert list(got) == list(syn.columns), name
+        for key, col in syn.columns.items():
+            assert got[key] == [str(v) for v in col], (name, key)
+
+
+def doses_through_all_paths(capsys, tmp_path, src, *extra):
+    imp = run(capsys, 'import', src, '--out', tmp_path / 'bag', *extra)
+    bag = run(capsys, 'replay', tmp_path / 'bag')
+    table = run(capsys, 'replay', '--table', src, *extra)
+    dose = run(capsys, 'dose', '--trajectory', src, *extra)
+    return imp, bag, table, dose
+
+
+@pytest.mark.parametrize('src, extra', [(ADSB, []), (TWO, ['--icao24', '4ca000']),
+                                        (QAR, QAR_ARGS)])
+def test_import_replay_and_dose_trajectory_agree(capsys, tmp_path, src, extra):
+    imp, bag, table, dose = doses_through_all_paths(capsys, tmp_path, src, *extra)
+    for key in ('flights', 'messages', 'n1_estimated', 'phases_detected', 'airport'):
+        assert key in imp
+    assert imp['flights'] == len(dose['flights']) == bag['cycles'] == table['cycles'] >= 1
+    want = [f['dose_mg'] for f in dose['flights']]
+    np.testing.assert_allclose([f['dose_mg'] for f in table['flights']], want, rtol=1e-9)
+    np.testing.assert_allclose([f['dose_mg'] for f in bag['flights']], want, rtol=BAG_RTOL)
+    np.testing.assert_allclose(bag['in_flight_dose_mg'], dose['pending_dose_mg'],
+                               rtol=BAG_RTOL)
+    assert [f['touchdown_ns'] for f in bag['flights']] == imp['touchdowns_ns']
+    assert table['n1_estimated'] == dose['n1_estimated'] == imp['n1_estimated'] == (
+        src != QAR)
+    assert bag['gaps'] == table['gaps'] == dose['gaps']
+
+
+def test_qar_parquet_equals_csv(capsys, tmp_path):
+    cols = read_columns(QAR)
+    typed = {k: np.array(v, dtype=float) for k, v in cols.items()}
+    typed[QAR_COLUMNS['onground']] = np.array(cols[QAR_COLUMNS['onground']]) == '1'
+    pq = write_columns(typed, tmp_path / 'qar.parquet')
+    a = run(capsys, 'dose', '--trajectory', QAR, *QAR_ARGS)
+    b = run(capsys, 'dose', '--trajectory', pq, *QAR_ARGS)
+    assert a['dose_mg'] == b['dose_mg'] and a['n1_estimated'] is False
+
+
+def test_import_adsb_summary(capsys, tmp_path):
+    imp = run(capsys, 'import', ADSB, '--out', tmp_path / 'b.mcap', '--single-mcap')
+    assert imp['airport'] == 'RAK' and imp['airports'] == ['RAK', 'LPA']
+    assert imp['n1_estimated'] and imp['phases_detected'] and imp['flights'] == 2
+    assert imp['duplicates'] > 0 and imp['reordered'] and imp['out'].endswith('.mcap')
+    assert [(g['origin'], g['destination']) for g in imp['legs']] == [('RAK', 'LPA'),
+                                                                     ('LPA', 'RAK')]
+
+
+def test_partial_flight_stays_pending(capsys):
+    out = run(capsys, 'replay', '--table', TWO, '--icao24', '4ca001')
+    assert out['cycles'] == 0 and out['in_flight_dose_mg'] > 0
+    assert out['import']['pending_flight']
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['import', TWO, '--out', 'x'], 'pick one with --icao24'),
+    (['dose', '--trajectory', QAR, '--format', 'table', '--airport', 'PEK',
+      '--columns', 'time=UTC_SECONDS,altitude=ALT_STD', '--units', 'time=epoch_s,altitude=yd'],
+     '--units altitude=yd: unknown unit'),
+    (['dose', '--trajectory', QAR, '--format', 'table', '--airport', 'PEK',
+      '--columns', 'altitude=ALT_STD', '--units', 'altitude=ft'],
+     'missing required column time'),
+    (['dose', '--trajectory', QAR, '--format', 'table',
+      '--columns', 'time=UTC_SECONDS,altitude=ALT_STD,groundspeed=GS',
+      '--units', 'time=epoch_s,altitude=ft,groundspeed=kt'], 'give --airport CODE'),
+    (['replay'], 'give a BAG'),
+    (['dose', '--airport', 'RAK'], '--season is required'),
+])
+def test_refusals_one_line(capsys, tmp_path, argv, message):
+    argv = [str(tmp_path / a) if a == 'x' else a for a in argv]
+    assert message in fail(capsys, *argv)
+
+
+def test_routes_trajectories_figure(capsys, tmp_path):
+    traj = tmp_path / 'adsb'
+    traj.mkdir()
+    for src in (ADSB, TWO):
+        (traj / src.name).write_bytes(src.read_bytes())
+    out = run(capsys, 'routes', '--trajectories', traj, '--figure', tmp_path / 'r.png')
+    assert {f['file'] for f in out['flights']} == {ADSB.name, TWO.name}
+    assert set(out['airports']) == {'RAK', 'LPA'}
+    dose = run(capsys, 'dose', '--trajectory', ADSB)
+    rak = [f['dose_mg'] for f in out['flights'] if f['file'] == ADSB.name
+           and f['origin'] == 'RAK']
+    assert rak == [f['dose_mg'] for f in dose['flights'] if f['origin'] == 'RAK']
+    g = out['airports']['RAK']
+    assert g['p10_mg'] <= g['median_mg'] <= g['p90_mg'] and 'JJA' in g['generic_mg']
+    assert (tmp_path / 'r.png').stat().st_size > 10_000 and (tmp_path / 'r.json').is_file()
