@@ -224,15 +224,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f'vectorised core: {best:.3f} s for {n_eng * n_fl:.3g} engine-flights '
           f'-> {vector_rate:.3g} /s', file=sys.stderr)
 
-    # The public ChainModel.step + performance per flight, for reference (few flights).
+    # The kernel's separate step + performance calls per flight, for reference (few flights).
     n_ref = min(n_fl, 20)
-    s = np.zeros((n_eng, 4))
-    r = np.zeros((n_eng, 4))
+    s, r = chain.kernel.clean_state(n_eng)
     t = time.perf_counter()
     for n in range(n_ref):
-        st = chain.step(s, r, doses[n])
-        s, r = st.stator_kg, st.rotor_kg
-        chain.performance(s, r)
+        chain.kernel.step(s, r, doses[n])
+        chain.kernel.performance(s, r)
     step_rate = n_eng * n_ref / (time.perf_counter() - t)
 
     # (a) baseline on a subset of the same engines and flights.

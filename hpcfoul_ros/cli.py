@@ -22,6 +22,7 @@ from .core.chain.engine_flow import load_mass_flow
 from .core.chain.environment import SEASONS, load_environments
 from .core.chain.flight_profile import load_flight_profile
 from .core.chain.parameters import load_engine
+from .core.chain.stacking import clean_and_asymptotic
 from .core.configio import csv_number, read_csv
 from .core.drivers.model import MG, ChainModel
 from .core.drivers.scenarios import (
@@ -67,7 +68,7 @@ class Context:
 def cmd_baseline(args: argparse.Namespace) -> dict[str, Any]:
     ctx = Context(args)
     e = ctx.engine
-    ref = e.clean
+    ref = clean_and_asymptotic(e)
     dep = e.deposition
     stages = []
     for j in range(9):

@@ -23,9 +23,9 @@ from typing import Any
 import numpy as np
 
 from .core.chain.environment import SEASONS
-from .core.drivers.fleet import MILESTONE_LEVELS, Fleet, FleetSummary, SeasonWindowDoses
+from .core.drivers.fleet import MILESTONE_LEVELS, Fleet, FleetSummary
 from .core.drivers.model import MG
-from .core.drivers.scenarios import season_doses_mg
+from .core.drivers.scenarios import SeasonWindowDoses, season_doses_mg
 from .core.errors import HpcFoulError
 
 __all__ = ['ENGINE_COLUMNS', 'HISTORY_COLUMNS', 'cmd_fleet', 'register']
@@ -81,7 +81,7 @@ def cmd_fleet(args: argparse.Namespace) -> dict[str, Any]:
     airport_idx = np.arange(n_eng) % len(airports)
     start = rng.integers(4, size=n_eng)
     table = np.array([[by_airport[a][s] for s in SEASONS] for a in airports])[airport_idx]
-    schedule = SeasonWindowDoses(table, start, args.flights_per_season)
+    schedule = SeasonWindowDoses(table * MG, start, args.flights_per_season)
     fleet = Fleet(n_eng, chain=ctx.chain, history=args.history)
     bar = _progress(n_fl, args.no_progress)
     t0 = time.perf_counter()

@@ -28,9 +28,14 @@ from hpcfoul_ros.core import (
     default_flight_profile,
 )
 from hpcfoul_ros.core.chain.environment import SEASONS
-from hpcfoul_ros.core.drivers.fleet import Fleet, SeasonWindowDoses
+from hpcfoul_ros.core.drivers.fleet import Fleet
 from hpcfoul_ros.core.drivers.model import MG
-from hpcfoul_ros.core.drivers.scenarios import annualised, milestones, season_doses_mg
+from hpcfoul_ros.core.drivers.scenarios import (
+    SeasonWindowDoses,
+    annualised,
+    milestones,
+    season_doses_mg,
+)
 
 RTOL = 1e-12
 D_ATOL = 1e-12
@@ -139,7 +144,7 @@ def test_season_windows_reproduce_annualised_window_milestones(chain):
                             default_flight_profile())
     ann = annualised(chain, doses, n_flights=1500)
     table = np.tile([doses[s] for s in SEASONS], (4, 1))
-    sched = SeasonWindowDoses(table, np.arange(4))
+    sched = SeasonWindowDoses(table * MG, np.arange(4))
     fleet = Fleet(4, chain=chain)
     fleet.run(sched.flights(1500))
     for i, s in enumerate(SEASONS):

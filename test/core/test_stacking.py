@@ -9,17 +9,14 @@ from numpy.testing import assert_allclose
 
 from hpcfoul_ros.core import ChainModel, default_engine
 from hpcfoul_ros.core.chain.bridge import correction_factors
-from hpcfoul_ros.core.chain.stacking import fouled_coefficients, stack
+from hpcfoul_ros.core.chain.stacking import clean_and_asymptotic, fouled_coefficients, stack
 from test import paper_tables as ref
 
 
 def test_clean_stage_pressure_ratios_reproduce_table_cleanbaseline():
-    res = default_engine().clean
-    # DESIGN.md s.4: pi_0,j within 2e-4 of Table cleanbaseline, stages 2-9. Stage 1 is
-    # not a check: T_t25 is solved from the table's pi_0,1 (DESIGN.md s.3), so stage 1
-    # reproduces it by construction (circular); T_t25 itself is tested below.
-    assert_allclose(res.clean_pressure_ratio[1:], ref.table_cleanbaseline_pi0[1:], rtol=0,
-                    atol=2e-4)
+    res = clean_and_asymptotic(default_engine())
+    # DESIGN.md s.4: pi_0,j within 2e-4 of Table cleanbaseline.
+    assert_allclose(res.clean_pressure_ratio, ref.table_cleanbaseline_pi0, rtol=0, atol=2e-4)
     # DESIGN.md s.3: the product is ~10.57 (Table engine_params: HPC PR ~10.5).
     assert abs(np.prod(res.clean_pressure_ratio) - 10.57) < 0.01
 
@@ -30,7 +27,7 @@ def test_t25_follows_from_stage_one():
 
 
 def test_clean_efficiency_and_asymptotic_loss_sec43():
-    res = default_engine().clean
+    res = clean_and_asymptotic(default_engine())
     # Sec. 4.3 prints 0.901; issue 2 pins 0.9011 +- 0.0001.
     assert abs(res.eta_clean - 0.9011) <= 1e-4
     assert round(res.eta_clean, 3) == ref.sec43_eta_clean

@@ -1,4 +1,9 @@
-"""Layer 3: deposition-to-deterioration bridge, Eqs. (bridge), (chi_eta), (chi_zeta)."""
+"""Layer 3: deposition-to-deterioration bridge (paper Sec. 3.3).
+
+Paper: "A Forward Model for Route- and Season-Dependent High-Pressure Compressor
+Efficiency Deterioration in Turbofan Engines", Eqs. (bridge), (chi_eta), (chi_zeta)
+with the asymptotic values of Eqs. (chi_spatial_eta), (chi_spatial_zeta).
+"""
 
 from __future__ import annotations
 
@@ -9,17 +14,42 @@ from .parameters import DeteriorationParameters
 __all__ = ['correction_factors', 'deterioration_driver']
 
 
-def deterioration_driver(f: np.ndarray, exponent: float) -> np.ndarray:
-    """d_j = f_j ** beta_star, Eq. (bridge); ``f`` in [0, 1] gives ``d`` in [0, 1]."""
-    return np.power(f, exponent)
+def deterioration_driver(f: np.ndarray, exponent: float | np.ndarray,
+                         out: np.ndarray | None = None) -> np.ndarray:
+    """d_j = f_j ** beta_star, Eq. (bridge).
+
+    Parameters
+    ----------
+    f : numpy.ndarray
+        Normalised deposition f_j in [0, 1] [-], any shape.
+    exponent : float or numpy.ndarray
+        beta_star > 0 [-]; an array broadcasts against ``f`` (one value per engine).
+    out : numpy.ndarray, optional
+        Result buffer of ``f``'s shape (may be ``f``).
+
+    Returns
+    -------
+    numpy.ndarray
+        d_j in [0, 1] [-].
+    """
+    return np.power(f, exponent, out=out)
 
 
 def correction_factors(det: DeteriorationParameters, d: np.ndarray,
                        ) -> tuple[np.ndarray, np.ndarray]:
-    """chi_eta,j and chi_zeta,j for the nine stages, shape (..., 9).
+    """chi_eta,j and chi_zeta,j for the nine stages, Eqs. (chi_eta), (chi_zeta).
 
-    ``d`` has shape (..., K) for the K fouled stages; stages above K keep chi = 1.
-    Eqs. (chi_eta), (chi_zeta) with the asymptotic values of Eqs. (chi_spatial_*).
+    Parameters
+    ----------
+    det : DeteriorationParameters
+        Asymptotic factors chi_eta,inf,j and chi_zeta,inf,j (Table chi).
+    d : numpy.ndarray
+        Deterioration drivers of the K fouled stages, shape (..., K) [-].
+
+    Returns
+    -------
+    chi_eta, chi_zeta : numpy.ndarray
+        Shape (..., 9) [-]; stages above K keep chi = 1.
     """
     d = np.asarray(d, dtype=float)
     k = d.shape[-1]

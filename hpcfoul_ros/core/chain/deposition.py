@@ -1,39 +1,99 @@
-"""Layer 2: stage-wise deposition on the first four HPC stages (Sec. 3.2).
+"""Layer 2: stage-wise deposition on the first four HPC stages (paper Sec. 3.2).
 
-Eqs. (stator), (clip), (rotor), (throughdose), (fprogress) of the paper,
-vectorised over any number of engines: state arrays have shape (engines, 4),
-doses shape (engines,). Masses are per blade [kg]; doses are stage totals [kg].
+Paper: "A Forward Model for Route- and Season-Dependent High-Pressure Compressor
+Efficiency Deterioration in Turbofan Engines", Eqs. (Minf), (stator), (clip), (rotor),
+(throughdose), (fprogress).
+
+State arrays are stage-major, shape (4, E): row j is stage j+1 of every engine, so each
+operation runs on one contiguous vector. Masses are per blade [kg]; doses are stage
+totals [kg]. The functions work in place (``out`` buffers), so the Layers 2-4 kernel
+(:mod:`.kernel`) calls them flight after flight without allocating.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from .parameters import DepositionParameters
 
-__all__ = ['DepositionConstants', 'DepositionStep', 'deposition_step', 'normalised_deposition']
+__all__ = ['DepositionConstants', 'deposit', 'fprogress_coefficients', 'normalised_deposition']
+
+_ZERO = np.zeros(1)
+_ONE = np.ones(1)
 
 
 @dataclass(frozen=True)
 class DepositionConstants:
-    """Per-stage constants of Layer 2 precomputed from :class:`DepositionParameters`."""
+    """Per-stage constants of Layer 2 precomputed from :class:`DepositionParameters`.
 
-    stator_count: np.ndarray
-    rotor_count: np.ndarray
-    stator_saturation_kg: np.ndarray
-    rotor_saturation_kg: np.ndarray
-    model_saturation_kg: np.ndarray
-    kernel_scale_kg: np.ndarray  # n_s,j * tau
-    rotor_stator_ratio: float
+    Every per-stage attribute has shape (4,) for one parameter set, or (4, E) for one
+    parameter set per engine (then ``rotor_stator_ratio`` is (E,)): :func:`deposit`
+    reads stage j as ``attr[j]`` and broadcasts it over the engines.
+    """
+
+    stator_count: np.ndarray  # n_s,j [-]
+    rotor_count: np.ndarray  # n_r,j [-]
+    stator_saturation_kg: np.ndarray  # M_inf,s,j per blade [kg]
+    rotor_saturation_kg: np.ndarray  # M_inf,r,j per blade [kg]
+    model_saturation_kg: np.ndarray  # M_inf,j^model, stage total [kg]
+    kernel_scale_kg: np.ndarray  # n_s,j * tau [kg]
+    rotor_stator_ratio: float | np.ndarray  # gamma_rs [-]
 
     @classmethod
     def from_parameters(cls, p: DepositionParameters) -> DepositionConstants:
+        """Constants of one parameter set (Table depcap, Table params)."""
         ns = np.asarray(p.stator_count, dtype=float)
         return cls(ns, np.asarray(p.rotor_count, dtype=float), p.stator_saturation_kg,
                    p.rotor_saturation_kg, p.model_saturation_kg, ns * p.deposition_constant_kg,
-                   p.rotor_stator_ratio)
+                   float(p.rotor_stator_ratio))
+
+    @classmethod
+    def per_engine(cls, sets: list[DepositionParameters], repeat: int = 1,
+                   ) -> DepositionConstants:
+        """Constants with one parameter set per engine, each set repeated ``repeat`` times.
+
+        Per-stage arrays are (4, E) and ``rotor_stator_ratio`` is (E,), E = len(sets) *
+        repeat (engine e uses set e // repeat).
+        """
+        ks = [cls.from_parameters(p) for p in sets]
+
+        def stacked(attr: str) -> np.ndarray:
+            rows = np.stack([np.asarray(getattr(k, attr), float) for k in ks])
+            return np.repeat(rows, repeat, axis=0).T.copy()
+
+        return cls(stacked('stator_count'), stacked('rotor_count'),
+                   stacked('stator_saturation_kg'), stacked('rotor_saturation_kg'),
+                   stacked('model_saturation_kg'), stacked('kernel_scale_kg'),
+                   np.repeat([k.rotor_stator_ratio for k in ks], repeat).astype(float))
+
+    @cached_property
+    def stage_rows(self) -> tuple[tuple[np.ndarray, ...], ...]:
+        """Per stage j: (n_s, M_inf,s, -n_s tau, n_r, M_inf,r, gamma_rs) as arrays.
+
+        Each broadcasts over the engine axis ((1,) for one set, (E,) per engine), so the
+        in-place ufunc calls of :func:`deposit` take numpy's array path, which is also
+        the fast one for a single engine.
+        """
+        n = np.shape(self.stator_count)[0]
+
+        def rows(x: np.ndarray) -> np.ndarray:
+            return np.asarray(x, float).reshape(n, -1)
+
+        gam = np.asarray(self.rotor_stator_ratio, float).reshape(-1)
+        ns, ms, ks = rows(self.stator_count), rows(self.stator_saturation_kg), rows(
+            self.kernel_scale_kg)
+        nr, mr = rows(self.rotor_count), rows(self.rotor_saturation_kg)
+        return tuple((ns[j], ms[j], -ks[j], nr[j], mr[j], gam) for j in range(n))
+
+    @cached_property
+    def fprogress_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`fprogress_coefficients` as (4, 1) or (4, E) arrays (rows broadcast)."""
+        n = np.shape(self.stator_count)[0]
+        f_s, f_r = fprogress_coefficients(self)
+        return (np.asarray(f_s, float).reshape(n, -1), np.asarray(f_r, float).reshape(n, -1))
 
     @property
     def path_independent(self) -> bool:
@@ -53,68 +113,107 @@ class DepositionConstants:
         return stator_ok and rotor_ok
 
 
-@dataclass
-class DepositionStep:
-    """Result of one flight for every engine: new state and where the dose went [kg]."""
+def deposit(k: DepositionConstants, stator_kg: np.ndarray, rotor_kg: np.ndarray,
+            dose_kg: np.ndarray, out: np.ndarray | None = None,
+            work: np.ndarray | None = None) -> np.ndarray:
+    """Advance the deposition state of every engine by one flight, in place.
 
-    stator_kg: np.ndarray  # per blade, (E, 4)
-    rotor_kg: np.ndarray  # per blade, (E, 4)
-    stator_capture_kg: np.ndarray  # row total Delta M_s,j, (E, 4)
-    rotor_capture_kg: np.ndarray  # row total Delta M_r,j, (E, 4)
-    exit_kg: np.ndarray  # dose leaving stage 4, (E,)
+    Parameters
+    ----------
+    k : DepositionConstants
+        Layer-2 constants (one set, or one set per engine).
+    stator_kg, rotor_kg : numpy.ndarray
+        Accepted per-blade masses, stage-major (4, E) [kg]; overwritten with the state
+        after this flight.
+    dose_kg : numpy.ndarray
+        HPC inlet dose of this flight C_1 = C_HPC,in, shape (E,) [kg], finite, >= 0.
+    out : numpy.ndarray, optional
+        (E,) buffer for the residual dose (may be ``dose_kg`` itself).
+    work : numpy.ndarray, optional
+        (2, E) scratch buffer.
+
+    Returns
+    -------
+    numpy.ndarray
+        Dose leaving stage 4, (E,) [kg] (``out`` when given).
+
+    Notes
+    -----
+    Stage by stage: Eq. (stator) raw kernel, Eq. (clip) stator increment limited to the
+    available dose, Eq. (rotor) rotor capped at gamma_rs m_s and M_inf,r with the
+    increment clipped to [0, residual dose], Eq. (throughdose) residual to the next
+    stage. The stator increment raw - m = n_s (M - m)(1 - exp(-C / n_s tau)) is written
+    with expm1 so small increments keep full precision. Mass is conserved exactly:
+    captured + exit = inlet.
+    """
+    n = dose_kg.shape[-1]
+    c = np.array(dose_kg, dtype=float) if out is None else out
+    if out is not None and out is not dose_kg:
+        c[...] = dose_kg
+    if work is None:
+        work = np.empty((2, n))
+    t, a = work[0, :n], work[1, :n]
+    mul, sub, add, div, lo, hi = (np.multiply, np.subtract, np.add, np.divide, np.minimum,
+                                  np.maximum)
+    for j, (ns, ms_inf, neg_ks, nr, mr_inf, gamma_rs) in enumerate(k.stage_rows):
+        m_s = stator_kg[j]
+        div(c, neg_ks, out=t)                           # -C_j / (n_s tau)
+        np.expm1(t, out=t)                              # exp(-C / n_s tau) - 1
+        sub(m_s, ms_inf, out=a)
+        mul(a, ns, out=a)                               # Eq. (stator) minus m_s:
+        mul(a, t, out=a)                                # n_s (M - m_s)(1 - exp(.))
+        hi(a, _ZERO, out=a)                             # Eq. (clip)
+        lo(a, c, out=a)
+        sub(c, a, out=c)
+        div(a, ns, out=a)
+        add(m_s, a, out=m_s)
+        m_r = rotor_kg[j]
+        mul(m_s, gamma_rs, out=a)                       # Eq. (rotor)
+        lo(a, mr_inf, out=a)
+        sub(a, m_r, out=a)
+        mul(a, nr, out=a)
+        hi(a, _ZERO, out=a)
+        lo(a, c, out=a)
+        sub(c, a, out=c)                                # Eq. (throughdose)
+        div(a, nr, out=a)
+        add(m_r, a, out=m_r)
+    return c
 
 
-def deposition_step(k: DepositionConstants, stator_kg: np.ndarray, rotor_kg: np.ndarray,
-                    dose_kg: np.ndarray) -> DepositionStep:
-    """Advance the deposition state of every engine by one flight.
+def fprogress_coefficients(k: DepositionConstants) -> tuple[np.ndarray, np.ndarray]:
+    """(n_s,j / M_inf,j^model, n_r,j / M_inf,j^model) [1/kg] of Eq. (fprogress).
+
+    f_j = n_s,j m_s,j / M + n_r,j m_r,j / M; shapes as the constants ((4,) or (4, E)).
+    """
+    return (k.stator_count / k.model_saturation_kg, k.rotor_count / k.model_saturation_kg)
+
+
+def normalised_deposition(k: DepositionConstants, stator_kg: np.ndarray,
+                          rotor_kg: np.ndarray, out: np.ndarray | None = None,
+                          work: np.ndarray | None = None) -> np.ndarray:
+    """f_j = (n_s m_s + n_r m_r) / M_inf,j^model in [0, 1], Eq. (fprogress).
 
     Parameters
     ----------
     k : DepositionConstants
         Layer-2 constants.
     stator_kg, rotor_kg : numpy.ndarray
-        Accepted per-blade masses after the previous flight, shape (E, 4) [kg].
-    dose_kg : numpy.ndarray
-        HPC inlet dose of this flight C_1 = C_HPC,in, shape (E,) [kg].
+        Per-blade masses, stage-major (4, E) [kg].
+    out, work : numpy.ndarray, optional
+        (4, E) result buffer and (E,) scratch buffer.
 
-    Notes
-    -----
-    Stage by stage: Eq. (stator) raw kernel, Eq. (clip) stator increment limited to
-    the available dose, Eq. (rotor) rotor capped at gamma_rs m_s and M_inf,r with the
-    increment clipped to [0, residual dose], Eq. (throughdose) residual to the next
-    stage. Mass is conserved exactly: captured + exit = inlet.
+    Returns
+    -------
+    numpy.ndarray
+        f, (4, E) [-]. The clip to 1 only removes round-off (an ulp above saturation);
+        masses are never negative, so f >= 0.
     """
-    new_s = np.empty_like(stator_kg)
-    new_r = np.empty_like(rotor_kg)
-    cap_s = np.empty_like(stator_kg)
-    cap_r = np.empty_like(rotor_kg)
-    c = np.asarray(dose_kg, dtype=float).copy()
-    for j in range(stator_kg.shape[-1]):
-        ns = k.stator_count[j]
-        m_s = stator_kg[..., j]
-        ms_inf = k.stator_saturation_kg[j]
-        # Eq. (stator) minus the previous mass: raw - m = (M - m)(1 - exp(-C / n tau)),
-        # written with expm1 so small increments keep full precision.
-        d_s = np.clip(ns * (ms_inf - m_s) * -np.expm1(-c / k.kernel_scale_kg[j]), 0.0, c)
-        m_s_new = m_s + d_s / ns
-        c -= d_s
-        nr = k.rotor_count[j]
-        m_r = rotor_kg[..., j]
-        capped = np.minimum(k.rotor_stator_ratio * m_s_new, k.rotor_saturation_kg[j])
-        d_r = np.clip(nr * (capped - m_r), 0.0, c)
-        c -= d_r
-        new_s[..., j] = m_s_new
-        new_r[..., j] = m_r + d_r / nr
-        cap_s[..., j] = d_s
-        cap_r[..., j] = d_r
-    return DepositionStep(new_s, new_r, cap_s, cap_r, c)
-
-
-def normalised_deposition(k: DepositionConstants, stator_kg: np.ndarray,
-                          rotor_kg: np.ndarray) -> np.ndarray:
-    """f_j = (n_s m_s + n_r m_r) / M_inf,j^model in [0, 1], Eq. (fprogress).
-
-    The clip to 1 only removes round-off (an ulp above saturation).
-    """
-    f = (k.stator_count * stator_kg + k.rotor_count * rotor_kg) / k.model_saturation_kg
-    return np.clip(f, 0.0, 1.0)
+    f_s, f_r = k.fprogress_rows
+    f = np.empty(stator_kg.shape) if out is None else out
+    t = np.empty(stator_kg.shape[1:]) if work is None else work
+    for j in range(stator_kg.shape[0]):
+        fj = f[j]
+        np.multiply(stator_kg[j], f_s[j], out=fj)
+        np.multiply(rotor_kg[j], f_r[j], out=t)
+        np.add(fj, t, out=fj)
+    return np.minimum(f, _ONE, out=f)

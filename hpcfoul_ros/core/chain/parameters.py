@@ -7,7 +7,6 @@ Each frozen dataclass cites the paper table it comes from. Derived quantities
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -184,12 +183,6 @@ class EngineParameters:
     stacking: StackingBaseline
     mass_flow: MassFlowSurrogateParameters = field(default_factory=MassFlowSurrogateParameters)
     source: str = ''
-
-    @cached_property
-    def clean(self):  # noqa: ANN201 - avoids an import cycle in annotations
-        """Clean and asymptotic stacking results (computed once per parameter set)."""
-        from .stacking import clean_and_asymptotic
-        return clean_and_asymptotic(self)
 
 
 def load_engine(path: str | Path | None = None) -> EngineParameters:

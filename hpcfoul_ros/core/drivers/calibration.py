@@ -47,17 +47,21 @@ from pathlib import Path
 
 import numpy as np
 
-from ..chain.bridge import correction_factors, deterioration_driver
-from ..chain.deposition import DepositionConstants, deposition_step
 from ..chain.engine_flow import MassFlowModel
-from ..chain.environment import SEASONS, EnvironmentSet
+from ..chain.environment import EnvironmentSet
 from ..chain.flight_profile import FlightProfile
+from ..chain.kernel import ChainKernel
 from ..chain.parameters import EngineParameters
-from ..chain.stacking import fouled_coefficients, stack
 from ..configio import ConfigReader, csv_number, load_yaml, package_config_dir, read_csv
 from ..errors import HpcFoulError, check_choice, check_range
 from .model import MG
-from .scenarios import season_doses_mg
+from .scenarios import (
+    MilestoneTracker,
+    geometric_mean,
+    season_doses_mg,
+    window_dose_table,
+    window_season,
+)
 
 __all__ = [
     'PARAMETERS',
@@ -285,66 +289,17 @@ def load_calibration_config(path: str | Path | None = None) -> CalibrationConfig
 
 # --------------------------------------------------------------------------- vectorised model
 
-def _set_constants(engines: Sequence[EngineParameters], repeat: int = 1,
-                   ) -> DepositionConstants:
-    """Layer-2 constants of many parameter sets, laid out for :func:`deposition_step`.
-
-    :func:`.deposition.deposition_step` reads stage j's constants as ``k.attr[j]``;
-    with every per-stage array stored as (4, E) that is a per-engine row (E,), and
-    ``rotor_stator_ratio`` is an (E,) array, so the core step runs unchanged with
-    one parameter set per engine (each set repeated ``repeat`` times, for windows).
-    """
-    ks = [DepositionConstants.from_parameters(e.deposition) for e in engines]
-
-    def stacked(attr: str) -> np.ndarray:
-        rows = np.stack([np.asarray(getattr(k, attr), float) for k in ks])
-        return np.repeat(rows, repeat, axis=0).T.copy()
-
-    return DepositionConstants(
-        stacked('stator_count'), stacked('rotor_count'), stacked('stator_saturation_kg'),
-        stacked('rotor_saturation_kg'), stacked('model_saturation_kg'),
-        stacked('kernel_scale_kg'),
-        np.repeat([k.rotor_stator_ratio for k in ks], repeat).astype(float))
-
-
-def _run(k: DepositionConstants, doses_kg: np.ndarray, s: np.ndarray, r: np.ndarray,
-         ) -> tuple[np.ndarray, np.ndarray]:
-    """Apply doses (E, B) flight by flight; per-blade histories (E, B, 4) of stator, rotor."""
+def _d_overall_history(kernel: ChainKernel, doses_kg: np.ndarray, s: np.ndarray,
+                       r: np.ndarray) -> np.ndarray:
+    """Apply doses (E, nb) flight by flight to (4, E) states in place; d_overall (E, nb)."""
     n_eng, nb = doses_kg.shape
-    hs = np.empty((n_eng, nb, 4))
-    hr = np.empty_like(hs)
+    d = np.empty((nb, n_eng))
+    c = np.empty(n_eng)
     for i in range(nb):
-        st = deposition_step(k, s, r, doses_kg[:, i])
-        s, r = st.stator_kg, st.rotor_kg
-        hs[:, i] = s
-        hr[:, i] = r
-    return hs, hr
-
-
-def _d_overall(engine: EngineParameters, k: DepositionConstants, hist_s: np.ndarray,
-               hist_r: np.ndarray, exponent: np.ndarray) -> np.ndarray:
-    """Layers 3-4 read-out: d_overall (E, B) of states (E, B, 4) with per-row beta_star.
-
-    Eq. (fprogress) with per-engine constants, then Eqs. (bridge), (chi_eta/zeta) and the
-    stacking of :mod:`.stacking`, as :meth:`.model.ChainModel.performance`.
-    """
-    ns, nr, sat = (a.T[:, None, :] for a in (k.stator_count, k.rotor_count,
-                                             k.model_saturation_kg))
-    f = np.clip((ns * hist_s + nr * hist_r) / sat, 0.0, 1.0)
-    d = deterioration_driver(f, exponent[:, None, None])
-    chi_e, chi_z = correction_factors(engine.deterioration, d)
-    zeta, psi, _ = fouled_coefficients(engine.stacking, chi_e, chi_z)
-    eta = stack(engine.stacking, zeta, psi).eta_hpc
-    ref = engine.clean
-    return (eta - ref.eta_clean) / ref.delta_eta_inf
-
-
-def _window_dose_table(dose_by_season_mg: Mapping[str, float]) -> np.ndarray:
-    """(W, 4) season-order doses [mg] of the windows; one window if the airport has no season."""
-    vals = np.array([dose_by_season_mg[s] for s in SEASONS], float)
-    if np.all(vals == vals[0]):
-        return np.full((1, 4), vals[0])
-    return np.stack([np.roll(vals, -i) for i in range(4)])
+        c[:] = doses_kg[:, i]
+        kernel.step(s, r, c, c)
+        kernel.d_overall(s, r, d[i])
+    return d.T
 
 
 def simulate_grid(engines: Sequence[EngineParameters], dose_by_season_mg: Mapping[str, float],
@@ -364,6 +319,12 @@ def simulate_grid(engines: Sequence[EngineParameters], dose_by_season_mg: Mappin
         Milestone levels n (N_n = first crossing of d_overall = n/100).
     dose_scale : sequence of float, optional
         Per-set factor on the doses (beta_F beta_L relative to the starting engine).
+    flights_per_season : int
+        Season-window length [flights].
+    max_flights : int
+        Horizon cap [flights].
+    block : int
+        Flights per milestone update.
 
     Returns
     -------
@@ -374,43 +335,24 @@ def simulate_grid(engines: Sequence[EngineParameters], dose_by_season_mg: Mappin
     """
     engines = list(engines)
     n_sets = len(engines)
-    table = _window_dose_table(dose_by_season_mg) * MG  # (W, 4) kg
+    table = window_dose_table(dose_by_season_mg) * MG  # (W, 4) kg
     n_win = table.shape[0]
     scale = np.ones(n_sets) if dose_scale is None else np.asarray(dose_scale, float)
-    k = _set_constants(engines, n_win)
-    exponent = np.repeat([e.bridge.exponent for e in engines], n_win)
+    kernel = ChainKernel.per_engine(engines, n_win)
     scale_e = np.repeat(scale, n_win)
     win = np.tile(np.arange(n_win), n_sets)
-    lv = np.asarray(levels, float) / 100.0
     n_eng = n_sets * n_win
-    found = np.full((n_eng, lv.size), np.nan)
-    s = np.zeros((n_eng, 4))
-    r = np.zeros((n_eng, 4))
-    d_prev = np.zeros(n_eng)
+    tracker = MilestoneTracker(n_eng, levels, fractional=True)
+    s, r = kernel.clean_state(n_eng)
     n0 = 0
-    fps = int(flights_per_season)
-    while n0 < max_flights and np.isnan(found).any():
+    while n0 < max_flights and not tracker.complete:
         nb = min(block, max_flights - n0)
-        season_pos = ((np.arange(n0, n0 + nb) // fps) % 4)
+        season_pos = window_season(0, np.arange(n0, n0 + nb), flights_per_season)
         doses = table[win][:, season_pos] * scale_e[:, None]  # (E, nb)
-        hs, hr = _run(k, doses, s, r)
-        s, r = hs[:, -1], hr[:, -1]
-        d = _d_overall(engines[0], k, hs, hr, exponent)
-        prev = np.concatenate([d_prev[:, None], d[:, :-1]], axis=1)
-        for li, level in enumerate(lv):
-            todo = np.isnan(found[:, li])
-            crossed = d >= level
-            hit = todo & crossed.any(axis=1)
-            if hit.any():
-                i = np.argmax(crossed[hit], axis=1)
-                rows = np.flatnonzero(hit)
-                lo, hi = prev[rows, i], d[rows, i]
-                frac = np.where(hi > lo, (level - lo) / np.where(hi > lo, hi - lo, 1.0), 1.0)
-                found[rows, li] = n0 + i + frac
-        d_prev = d[:, -1]
+        tracker.update(_d_overall_history(kernel, doses, s, r))
         n0 += nb
-    per_window = found.reshape(n_sets, n_win, lv.size)
-    return np.exp(np.mean(np.log(per_window), axis=1))
+    per_window = tracker.milestones.reshape(n_sets, n_win, len(tracker.levels))
+    return geometric_mean(per_window, axis=1)
 
 
 def annualised_trajectories(engine: EngineParameters, dose_by_season_mg: Mapping[str, float],
@@ -421,16 +363,27 @@ def annualised_trajectories(engine: EngineParameters, dose_by_season_mg: Mapping
     One Layer-2 run (beta_star does not affect deposition); the curves are the
     geometric mean over the season windows (DESIGN.md s.3).
     """
-    table = _window_dose_table(dose_by_season_mg) * MG
+    table = window_dose_table(dose_by_season_mg) * MG
     n_win = table.shape[0]
-    k = _set_constants([engine], n_win)
-    season_pos = (np.arange(n_flights) // int(flights_per_season)) % 4
-    hs, hr = _run(k, table[:, season_pos], np.zeros((n_win, 4)), np.zeros((n_win, 4)))
+    kernel = ChainKernel(engine)
+    season_pos = window_season(0, np.arange(n_flights), flights_per_season)
+    doses = table[:, season_pos]
+    s, r = kernel.clean_state(n_win)
+    hs = np.empty((4, n_flights, n_win))
+    hr = np.empty_like(hs)
+    c = np.empty(n_win)
+    for n in range(n_flights):
+        c[:] = doses[:, n]
+        kernel.step(s, r, c, c)
+        hs[:, n] = s
+        hr[:, n] = r
+    hs = hs.reshape(4, -1)
+    hr = hr.reshape(4, -1)
     out = []
     for x in exponents:
-        d = _d_overall(engine, k, hs, hr, np.full(n_win, float(x)))
-        with np.errstate(divide='ignore'):
-            out.append(np.exp(np.mean(np.log(np.maximum(d, 0.0)), axis=0)))
+        k = ChainKernel(engine, constants=kernel.constants, exponent=float(x))
+        d = k.d_overall(hs, hr).reshape(n_flights, n_win).T
+        out.append(geometric_mean(np.maximum(d, 0.0), axis=0))
     return np.asarray(out)
 
 

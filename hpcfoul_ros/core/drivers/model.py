@@ -14,10 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from ..chain.bridge import correction_factors, deterioration_driver
-from ..chain.deposition import DepositionConstants, deposition_step, normalised_deposition
+from ..chain.kernel import ChainKernel
 from ..chain.parameters import EngineParameters, default_engine
-from ..chain.stacking import fouled_coefficients, stack
 from ..errors import HpcFoulError, check_finite_array, check_range
 
 __all__ = ['ChainModel', 'EngineState', 'FlightResult', 'HpcFoulingModel', 'Performance']
@@ -38,28 +36,48 @@ class Performance:
 
 
 class ChainModel:
-    """Layers 2-4 for one engine parameter set, vectorised over engines."""
+    """Layers 2-4 for one engine parameter set, over engine-major (E, 4) arrays.
+
+    A thin view of :class:`~hpcfoul_ros.core.chain.kernel.ChainKernel` (``.kernel``) for
+    callers holding (..., 4) arrays and whole dose sequences.
+
+    Parameters
+    ----------
+    engine : EngineParameters, optional
+        Parameter set (default: the shipped engine).
+    """
 
     def __init__(self, engine: EngineParameters | None = None) -> None:
         self.engine = engine or default_engine()
-        self.constants = DepositionConstants.from_parameters(self.engine.deposition)
-        ref = self.engine.clean
-        self.eta_clean = ref.eta_clean
-        self.delta_eta_inf = ref.delta_eta_inf
+        self.kernel = ChainKernel(self.engine)
+        self.constants = self.kernel.constants
+        self.eta_clean = self.kernel.eta_clean
+        self.delta_eta_inf = self.kernel.delta_eta_inf
 
     def performance(self, stator_kg: np.ndarray, rotor_kg: np.ndarray) -> Performance:
-        """f, d, overall efficiency and normalised deterioration of a state."""
-        f = normalised_deposition(self.constants, stator_kg, rotor_kg)
-        d = deterioration_driver(f, self.engine.bridge.exponent)
-        chi_e, chi_z = correction_factors(self.engine.deterioration, d)
-        zeta, psi, _ = fouled_coefficients(self.engine.stacking, chi_e, chi_z)
-        eta = stack(self.engine.stacking, zeta, psi).eta_hpc
-        delta = eta - self.eta_clean
-        return Performance(f, d, eta, delta, delta / self.delta_eta_inf)
+        """f, d, overall efficiency and normalised deterioration of a state.
 
-    def step(self, stator_kg: np.ndarray, rotor_kg: np.ndarray, dose_kg: np.ndarray):
-        """One flight for every engine (Layer 2); see :func:`deposition_step`."""
-        return deposition_step(self.constants, stator_kg, rotor_kg, dose_kg)
+        Parameters
+        ----------
+        stator_kg, rotor_kg : numpy.ndarray
+            Per-blade masses, shape (..., 4) [kg].
+
+        Returns
+        -------
+        Performance
+            ``f``, ``d`` (..., 4) [-]; ``eta_hpc``, ``delta_eta``, ``d_overall`` (...) [-].
+        """
+        s = np.asarray(stator_kg, float)
+        lead = s.shape[:-1]
+        sm = np.ascontiguousarray(s.reshape(-1, N_STAGES).T)
+        rm = np.ascontiguousarray(np.asarray(rotor_kg, float).reshape(-1, N_STAGES).T)
+        f = np.empty_like(sm)
+        d = np.empty_like(sm)
+        delta = np.empty(sm.shape[1])
+        eta = self.kernel.performance(sm, rm, None, f, d, delta)
+        return Performance(f.T.reshape(lead + (N_STAGES,)), d.T.reshape(lead + (N_STAGES,)),
+                           eta.reshape(lead), delta.reshape(lead),
+                           (delta / self.delta_eta_inf).reshape(lead))
 
     def run(self, doses_kg: np.ndarray, stator_kg: np.ndarray | None = None,
             rotor_kg: np.ndarray | None = None) -> dict[str, np.ndarray]:
@@ -69,26 +87,32 @@ class ChainModel:
         ----------
         doses_kg : numpy.ndarray
             Shape (E, N): engine e's inlet dose on flight n [kg].
+        stator_kg, rotor_kg : numpy.ndarray, optional
+            Initial per-blade masses (E, 4) [kg]; default clean.
 
         Returns
         -------
         dict
-            ``stator_kg``, ``rotor_kg`` (E, N, 4) per blade; ``exit_kg`` (E, N);
-            ``eta_hpc``, ``delta_eta``, ``d_overall`` (E, N); ``f`` (E, N, 4).
+            ``stator_kg``, ``rotor_kg`` (E, N, 4) per blade [kg]; ``exit_kg`` (E, N) [kg];
+            ``eta_hpc``, ``delta_eta``, ``d_overall`` (E, N) [-]; ``f``, ``d`` (E, N, 4) [-].
         """
         doses = np.atleast_2d(np.asarray(doses_kg, dtype=float))
         n_eng, n_fl = doses.shape
-        s = np.zeros((n_eng, N_STAGES)) if stator_kg is None else np.array(stator_kg, float)
-        r = np.zeros((n_eng, N_STAGES)) if rotor_kg is None else np.array(rotor_kg, float)
+        s, r = self.kernel.clean_state(n_eng)
+        if stator_kg is not None:
+            s[...] = np.asarray(stator_kg, float).T
+        if rotor_kg is not None:
+            r[...] = np.asarray(rotor_kg, float).T
         hist_s = np.empty((n_eng, n_fl, N_STAGES))
         hist_r = np.empty_like(hist_s)
         exit_kg = np.empty((n_eng, n_fl))
+        col = np.empty(n_eng)
         for n in range(n_fl):
-            st = self.step(s, r, doses[:, n])
-            s, r = st.stator_kg, st.rotor_kg
-            hist_s[:, n] = s
-            hist_r[:, n] = r
-            exit_kg[:, n] = st.exit_kg
+            col[:] = doses[:, n]
+            self.kernel.step(s, r, col, col)
+            hist_s[:, n] = s.T
+            hist_r[:, n] = r.T
+            exit_kg[:, n] = col
         perf = self.performance(hist_s, hist_r)
         return {'stator_kg': hist_s, 'rotor_kg': hist_r, 'exit_kg': exit_kg,
                 'eta_hpc': perf.eta_hpc, 'delta_eta': perf.delta_eta,
@@ -179,8 +203,13 @@ class HpcFoulingModel:
         return self.chain.engine
 
     def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return (np.asarray([self.state.stator_kg], float),
-                np.asarray([self.state.rotor_kg], float))
+        """The state as stage-major (4, 1) arrays [kg] for the kernel."""
+        return (np.array(self.state.stator_kg, float).reshape(N_STAGES, 1),
+                np.array(self.state.rotor_kg, float).reshape(N_STAGES, 1))
+
+    def _store(self, s: np.ndarray, r: np.ndarray) -> None:
+        self.state.stator_kg = s[:, 0].tolist()
+        self.state.rotor_kg = r[:, 0].tolist()
 
     def performance(self) -> Performance:
         """Layers 2-4 read-out of the current state.
@@ -193,9 +222,13 @@ class HpcFoulingModel:
         cached = self._perf_cache
         if cached is None or cached[0] is not self.chain or cached[1] != key:
             s, r = self._arrays()
-            p = self.chain.performance(s, r)
-            cached = (self.chain, key, Performance(p.f[0], p.d[0], p.eta_hpc[0],
-                                                   p.delta_eta[0], p.d_overall[0]))
+            f = np.empty((N_STAGES, 1))
+            d = np.empty((N_STAGES, 1))
+            de = np.empty(1)
+            eta = float(self.chain.kernel.performance(s, r, None, f, d, de)[0])
+            delta = float(de[0])
+            cached = (self.chain, key, Performance(f[:, 0], d[:, 0], eta, delta,
+                                                   delta / self.chain.delta_eta_inf))
             self._perf_cache = cached
         p = cached[2]
         return Performance(p.f.copy(), p.d.copy(), p.eta_hpc, p.delta_eta, p.d_overall)
@@ -207,35 +240,32 @@ class HpcFoulingModel:
             self.state.cycles, dose_mg, exit_dose_mg,
             tuple(x / MG for x in self.state.stator_kg),
             tuple(x / MG for x in self.state.rotor_kg),
-            tuple(map(float, p.f)), tuple(map(float, p.d)), float(p.eta_hpc),
+            tuple(p.f.tolist()), tuple(p.d.tolist()), float(p.eta_hpc),
             float(p.delta_eta), float(p.d_overall))
 
     def advance(self, dose_mg: float) -> FlightResult:
         """Apply one flight with HPC inlet dose ``dose_mg`` [mg]; the state is kept on error."""
         dose_mg = check_range('dose_mg', dose_mg, 0.0)
         s, r = self._arrays()
-        st = self.chain.step(s, r, np.array([dose_mg * MG]))
-        self.state.stator_kg = st.stator_kg[0].tolist()
-        self.state.rotor_kg = st.rotor_kg[0].tolist()
+        c = np.array([dose_mg * MG])
+        self.chain.kernel.step(s, r, c, c)
+        self._store(s, r)
         self.state.cycles += 1
         self.state.inlet_dose_kg += dose_mg * MG
-        self.state.exit_dose_kg += float(st.exit_kg[0])
-        return self.result(dose_mg, float(st.exit_kg[0]) / MG)
+        self.state.exit_dose_kg += float(c[0])
+        return self.result(dose_mg, float(c[0]) / MG)
 
     def captured_kg(self) -> float:
         """Total mass on all blades of the four stages [kg]."""
-        k = self.chain.constants
-        return float(np.sum(k.stator_count * np.asarray(self.state.stator_kg))
-                     + np.sum(k.rotor_count * np.asarray(self.state.rotor_kg)))
+        s, r = self._arrays()
+        return float(self.chain.kernel.captured_kg(s, r)[0])
 
     def wash(self, recovery_fraction: float = 1.0, stamp_ns: int | None = None) -> float:
         """Remove ``recovery_fraction`` of every blade's deposit; returns the mass removed [kg]."""
         frac = check_range('wash_recovery_fraction', recovery_fraction, 0.0, 1.0)
-        before = self.captured_kg()
-        keep = 1.0 - frac
-        self.state.stator_kg = [m * keep for m in self.state.stator_kg]
-        self.state.rotor_kg = [m * keep for m in self.state.rotor_kg]
-        removed = before - self.captured_kg()
+        s, r = self._arrays()
+        removed = float(self.chain.kernel.wash(s, r, frac)[0])
+        self._store(s, r)
         self.state.washed_kg += removed
         entry: dict[str, Any] = {'cycle': self.state.cycles, 'recovery_fraction': frac,
                                  'removed_mg': removed / MG}

@@ -10,7 +10,7 @@ four curves. N_n = first cycle with d_overall >= n/100.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,18 +19,23 @@ from ..chain.dose import flight_dose
 from ..chain.engine_flow import MassFlowModel
 from ..chain.environment import SEASONS, EnvironmentSet, season_index
 from ..chain.flight_profile import FlightProfile
-from ..errors import HpcFoulError, check_range
-from .model import MG, ChainModel, EngineState
+from ..errors import HpcFoulError, check_finite_array, check_range
+from .model import MG, N_STAGES, ChainModel, EngineState
 
 __all__ = [
     'MILESTONE_LEVELS',
     'REFERENCE_MILESTONES',
     'AnnualisedResult',
+    'MilestoneTracker',
+    'SeasonWindowDoses',
     'annualised',
     'cycles_to_threshold',
+    'geometric_mean',
     'milestones',
     'season_doses_mg',
     'season_window_doses',
+    'window_dose_table',
+    'window_season',
 ]
 
 MILESTONE_LEVELS: tuple[int, ...] = (25, 50, 75, 90)
@@ -43,26 +48,220 @@ REFERENCE_MILESTONES: dict[str, dict[str, int]] = {
 DEFAULT_FLIGHTS_PER_SEASON = 360
 
 
+class MilestoneTracker:
+    """First crossings N_n of ``d_overall = n/100`` per engine, fed flight by flight.
+
+    The one milestone detector (DESIGN.md s.3): the fleet feeds it every flight,
+    calibration feeds it blocks of flights, :func:`milestones` feeds it a whole history.
+
+    Parameters
+    ----------
+    n_engines : int
+        Number of engines E.
+    levels : sequence of int
+        Strictly increasing levels n in (0, 100] [%].
+    fractional : bool
+        Record fractional cycles, linearly interpolated between the two flights around the
+        crossing (calibration's smooth objective), instead of the first whole cycle.
+
+    Notes
+    -----
+    Each engine carries the threshold of its lowest level not yet reached, so a flight
+    costs one comparison for all engines and the rare crossings are resolved for the few
+    engines concerned. The levels increase, so the first crossing of a higher level can
+    never come before that of a lower one; the result equals checking every level on the
+    full history. A level never reached reads 0 (whole cycles) or nan (fractional).
+    """
+
+    def __init__(self, n_engines: int, levels: Sequence[int] = MILESTONE_LEVELS, *,
+                 fractional: bool = False) -> None:
+        lv = [int(check_range('levels', x, 0, 100, low_inclusive=False)) for x in levels]
+        if lv != sorted(set(lv)):
+            raise HpcFoulError(f'levels: expected strictly increasing values in (0, 100], '
+                               f'got {list(levels)!r}')
+        self.levels = tuple(lv)
+        self.fractional = bool(fractional)
+        self.cycles = 0
+        self._thr = np.array([x / 100.0 for x in lv] + [np.inf])
+        self._values = (np.full((n_engines, len(lv)), np.nan) if fractional
+                        else np.zeros((n_engines, len(lv)), dtype=np.int64))
+        self._next = np.zeros(n_engines, dtype=np.int64)  # lowest level not reached
+        self._next_thr = np.full(n_engines, self._thr[0])
+        self._prev = np.zeros(n_engines)  # d_overall before the next flight (fractional)
+
+    @property
+    def milestones(self) -> np.ndarray:
+        """(E, L) first crossing per engine and level [flight cycles] (a copy)."""
+        return self._values.copy()
+
+    @property
+    def complete(self) -> bool:
+        """True when every engine has reached every level."""
+        return bool(np.all(self._next == len(self.levels)))
+
+    def observe(self, d_overall: np.ndarray) -> None:
+        """Record levels already reached by the current state (at cycle ``self.cycles``)."""
+        d = np.asarray(d_overall, dtype=float)
+        self._record(d[:, None], self.cycles)
+        self._prev[:] = d
+
+    def update(self, d_overall: np.ndarray) -> None:
+        """Feed d_overall after the next flight, (E,), or after the next nb flights, (E, nb)."""
+        d = np.asarray(d_overall, dtype=float)
+        block = d[:, None] if d.ndim == 1 else d
+        self._record(block, self.cycles + 1)
+        self.cycles += block.shape[1]
+        if self.fractional:
+            self._prev[:] = block[:, -1]
+
+    def _record(self, block: np.ndarray, first_cycle: int) -> None:
+        peak = block[:, 0] if block.shape[1] == 1 else block.max(axis=1)
+        hit = peak >= self._next_thr
+        if not hit.any():
+            return
+        idx = np.flatnonzero(hit)
+        sub = block[idx]
+        nxt = self._next[idx]
+        while True:
+            thr = self._thr[nxt]
+            crossed = sub >= thr[:, None]
+            reached = crossed.any(axis=1)
+            if not reached.any():
+                break
+            i = np.argmax(crossed[reached], axis=1)
+            if self.fractional:
+                rows = np.flatnonzero(reached)
+                hi = sub[rows, i]
+                lo = np.where(i > 0, sub[rows, np.maximum(i - 1, 0)], self._prev[idx[rows]])
+                level = thr[reached]
+                frac = np.where(hi > lo, (level - lo) / np.where(hi > lo, hi - lo, 1.0), 1.0)
+                value = (first_cycle - 1 + i) + frac
+            else:
+                value = first_cycle + i
+            self._values[idx[reached], nxt[reached]] = value
+            nxt[reached] += 1
+        self._next[idx] = nxt
+        self._next_thr[idx] = self._thr[nxt]
+
+
 def milestones(d_overall: np.ndarray, levels: Sequence[int] = MILESTONE_LEVELS,
                ) -> np.ndarray:
-    """First cycle (1-based) with ``d_overall >= n/100`` along the last axis; 0 if never."""
+    """First cycle (1-based) with ``d_overall >= n/100`` along the last axis; 0 if never.
+
+    Parameters
+    ----------
+    d_overall : numpy.ndarray
+        Normalised deterioration histories, shape (..., N) [-].
+    levels : sequence of int
+        Strictly increasing levels n [%].
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (..., L) [flight cycles].
+    """
     d = np.asarray(d_overall, dtype=float)
-    out = []
-    for n in levels:
-        reached = d >= n / 100.0
-        first = np.argmax(reached, axis=-1) + 1
-        out.append(np.where(reached.any(axis=-1), first, 0))
-    return np.stack(out, axis=-1)
+    flat = d.reshape(-1, d.shape[-1])
+    tracker = MilestoneTracker(flat.shape[0], levels)
+    if flat.shape[1]:
+        tracker.update(flat)
+    return tracker.milestones.reshape(d.shape[:-1] + (len(tracker.levels),))
+
+
+def window_season(start: np.ndarray | int, flight: np.ndarray | int,
+                  flights_per_season: int = DEFAULT_FLIGHTS_PER_SEASON) -> np.ndarray:
+    """SEASONS index of 0-based ``flight`` in the window starting in season ``start``.
+
+    A window cycles DJF -> MAM -> JJA -> SON, ``flights_per_season`` flights each
+    (DESIGN.md s.3); arguments broadcast.
+    """
+    return (np.asarray(start) + np.asarray(flight) // int(flights_per_season)) % 4
 
 
 def season_window_doses(dose_by_season_mg: Mapping[str, float], start: str, n_flights: int,
                         flights_per_season: int = DEFAULT_FLIGHTS_PER_SEASON) -> np.ndarray:
-    """Per-flight doses [mg] of the season window starting in ``start``."""
+    """Per-flight doses of the season window starting in ``start`` (units of the input)."""
     i0 = season_index(start)
     fps = int(check_range('flights_per_season', flights_per_season, 1, 1e7))
-    order = np.array([dose_by_season_mg[SEASONS[(i0 + k) % 4]] for k in range(4)], float)
-    idx = (np.arange(n_flights) // fps) % 4
-    return order[idx]
+    order = np.array([dose_by_season_mg[s] for s in SEASONS], float)
+    return order[window_season(i0, np.arange(n_flights), fps)]
+
+
+def window_dose_table(dose_by_season: Mapping[str, float]) -> np.ndarray:
+    """(W, 4) per-season doses of the distinct season windows (units of the input).
+
+    Row w is the dose in each SEASONS slot as seen from window w's start (row w = the
+    window starting in SEASONS[w]); one window when the airport has no season.
+    """
+    vals = np.array([dose_by_season[s] for s in SEASONS], float)
+    if np.all(vals == vals[0]):
+        return np.full((1, 4), vals[0])
+    return np.stack([np.roll(vals, -i) for i in range(4)])
+
+
+def geometric_mean(x: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Geometric mean along ``axis`` (annualisation over season windows, DESIGN.md s.3)."""
+    with np.errstate(divide='ignore'):
+        return np.exp(np.mean(np.log(x), axis=axis))
+
+
+class SeasonWindowDoses:
+    """Per-flight inlet doses of engines each flying its own season window (DESIGN.md s.3).
+
+    Engine e starts in season ``start[e]`` and cycles DJF -> MAM -> JJA -> SON,
+    ``flights_per_season`` flights each, with the return-flight dose of its airport
+    in that season. Doses are produced one flight at a time, so a long horizon
+    needs no (E, N) array.
+
+    Parameters
+    ----------
+    dose_by_season_kg : array_like
+        (E, 4) per-flight dose of each engine in each season, SEASONS order [kg].
+    start : array_like of int
+        (E,) index into SEASONS of each engine's first season.
+    flights_per_season : int
+        Flights per season (default 360 = 4 cycles/day x 90 days).
+    """
+
+    def __init__(self, dose_by_season_kg: np.ndarray, start: np.ndarray,
+                 flights_per_season: int = DEFAULT_FLIGHTS_PER_SEASON) -> None:
+        table = check_finite_array('dose_by_season_kg', dose_by_season_kg, 0.0)
+        if table.ndim != 2 or table.shape[1] != 4:
+            raise HpcFoulError(f'dose_by_season_kg: expected shape (E, 4), got {table.shape}')
+        st = np.asarray(start)
+        if st.shape != (table.shape[0],) or not np.issubdtype(st.dtype, np.integer) \
+                or np.any((st < 0) | (st > 3)):
+            raise HpcFoulError('start: expected one season index in 0..3 per engine')
+        self.flights_per_season = int(check_range('flights_per_season', flights_per_season,
+                                                  1, 1e7))
+        self.table_kg = table
+        self.start = st.astype(np.int64)
+        self._rows = np.arange(table.shape[0])
+        self._season = -1
+        self._dose = np.empty(table.shape[0])
+
+    @property
+    def n_engines(self) -> int:
+        """Number of engines E."""
+        return self.table_kg.shape[0]
+
+    def season_index(self, flight: int) -> np.ndarray:
+        """(E,) SEASONS index of 0-based ``flight`` for every engine."""
+        return window_season(self.start, flight, self.flights_per_season)
+
+    def dose_kg(self, flight: int) -> np.ndarray:
+        """(E,) inlet dose of 0-based ``flight`` [kg] (a reused buffer; copy to keep)."""
+        block = flight // self.flights_per_season
+        if block != self._season:
+            self._dose[:] = self.table_kg[self._rows, window_season(self.start, flight,
+                                                                    self.flights_per_season)]
+            self._season = block
+        return self._dose
+
+    def flights(self, n_flights: int, first: int = 0) -> Iterator[np.ndarray]:
+        """Per-flight dose arrays [kg] for flights ``first .. first + n_flights - 1``."""
+        for n in range(first, first + int(n_flights)):
+            yield self.dose_kg(n)
 
 
 def season_doses_mg(engine, environments: EnvironmentSet, airport: str,
@@ -87,11 +286,6 @@ class AnnualisedResult:
     annual_d_overall: np.ndarray  # (N,) geometric mean of the curves
     annual_deposit_mg: np.ndarray  # (N, 4)
     delta_eta: np.ndarray  # (4, N)
-
-
-def _geomean(x: np.ndarray, axis: int = 0) -> np.ndarray:
-    with np.errstate(divide='ignore'):
-        return np.exp(np.mean(np.log(x), axis=axis))
 
 
 def annualised(chain: ChainModel, dose_by_season_mg: Mapping[str, float],
@@ -121,10 +315,11 @@ def annualised(chain: ChainModel, dose_by_season_mg: Mapping[str, float],
     annual = {}
     for j, nm in enumerate(names):
         vals = ms[:, j]
-        annual[nm] = float(_geomean(vals.astype(float))) if np.all(vals > 0) else math.nan
+        annual[nm] = float(geometric_mean(vals.astype(float))) if np.all(vals > 0) else math.nan
     return AnnualisedResult(
         dict(dose_by_season_mg), n, window, annual, run['d_overall'], mean_dep,
-        _geomean(np.maximum(run['d_overall'], 0.0)), _geomean(mean_dep), run['delta_eta'])
+        geometric_mean(np.maximum(run['d_overall'], 0.0)), geometric_mean(mean_dep),
+        run['delta_eta'])
 
 
 def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_mg: float,
@@ -141,19 +336,21 @@ def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_mg: float,
     dose_mg = check_range('dose_mg', dose_mg, 0.0)
     thr = check_range('wash_threshold_delta_eta', threshold_delta_eta, 0.0, 1.0,
                       low_inclusive=False)
-    s0 = np.asarray([state.stator_kg], float)
-    r0 = np.asarray([state.rotor_kg], float)
+    kern = chain.kernel
+    s0 = np.array(state.stator_kg, float).reshape(N_STAGES, 1)
+    r0 = np.array(state.rotor_kg, float).reshape(N_STAGES, 1)
 
     def loss_after(k: np.ndarray) -> np.ndarray:
         k = np.asarray(k, dtype=float)
-        st = chain.step(np.repeat(s0, k.size, 0), np.repeat(r0, k.size, 0), k * dose_mg * MG)
-        return -chain.performance(st.stator_kg, st.rotor_kg).delta_eta
+        s, r = np.repeat(s0, k.size, 1), np.repeat(r0, k.size, 1)
+        kern.step(s, r, k * (dose_mg * MG))
+        return -kern.delta_eta(s, r)
 
-    if -chain.performance(s0, r0).delta_eta[0] >= thr:
+    if -kern.delta_eta(s0, r0)[0] >= thr:
         return 0.0
-    if dose_mg == 0.0 or -chain.delta_eta_inf < thr:
+    if dose_mg == 0.0 or -kern.delta_eta_inf < thr:
         return math.inf
-    if chain.constants.path_independent:
+    if kern.constants.path_independent:
         if loss_after(np.array([max_cycles]))[0] < thr:
             return math.inf
         lo, hi = 0, 1
@@ -167,10 +364,12 @@ def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_mg: float,
                 lo = mid
         return float(hi)
     s, r = s0, r0
+    c = np.empty(1)
+    loss = np.empty(1)
     for k in range(1, max_cycles + 1):
-        st = chain.step(s, r, np.array([dose_mg * MG]))
-        s, r = st.stator_kg, st.rotor_kg
-        if -chain.performance(s, r).delta_eta[0] >= thr:
+        c[0] = dose_mg * MG
+        kern.step(s, r, c, c)
+        if -kern.delta_eta(s, r, loss)[0] >= thr:
             return float(k)
     return math.inf
 

@@ -1,0 +1,13 @@
+"""The one unit conversion of the product: milligrams at the edges, kilograms in core.
+
+Core is SI (DESIGN.md s.7): every mass inside ``hpcfoul_ros.core`` is in
+kilograms. Milligrams appear only where people or files read them (CLI tables,
+CSV columns, diagnostics keys and state-file fields whose names end in ``_mg``);
+those edges convert with this constant and nothing else.
+"""
+
+from __future__ import annotations
+
+__all__ = ['MG_PER_KG']
+
+MG_PER_KG = 1e6  # milligrams per kilogram [mg/kg]; kg = mg / MG_PER_KG, mg = kg * MG_PER_KG
