@@ -51,7 +51,7 @@ class KernelAdapter:
     """The Layers 2-4 kernel as this package uses it: step and read-out on (E, 4) arrays.
 
     The single place where the prognostics package touches the chain; it calls
-    :meth:`ChainModel.step` (Eqs. stator, clip, rotor, throughdose) and
+    :meth:`ChainKernel.step` (Eqs. stator, clip, rotor, throughdose) and
     :meth:`ChainModel.performance` (Eqs. fprogress, bridge, chi_*, fouled_*, etaHPC).
     """
 
@@ -66,8 +66,10 @@ class KernelAdapter:
     def step(self, stator_kg: np.ndarray, rotor_kg: np.ndarray, dose_kg: np.ndarray,
              ) -> tuple[np.ndarray, np.ndarray]:
         """One flight for every row: new (stator, rotor) per-blade masses [kg], (E, 4)."""
-        st = self.chain.step(stator_kg, rotor_kg, dose_kg)
-        return st.stator_kg, st.rotor_kg
+        s = np.array(np.asarray(stator_kg, float).T, order='C')
+        r = np.array(np.asarray(rotor_kg, float).T, order='C')
+        self.chain.kernel.step(s, r, np.asarray(dose_kg, float).reshape(-1))
+        return s.T, r.T
 
     def delta_eta(self, stator_kg: np.ndarray, rotor_kg: np.ndarray) -> np.ndarray:
         """eta_HPC - eta_clean (<= 0) of every row [-], shape (E,)."""

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.drivers.fleet import FleetKernel
+from ..core.chain.kernel import ChainKernel
 from ..core.errors import check_range
 from .engine_model import HpcFoulingPrognosticsModel
 
@@ -48,7 +48,7 @@ def dose_factors(rng: np.random.Generator, sd: float, n: int) -> np.ndarray:
     return np.exp(sd * rng.standard_normal(n) - 0.5 * sd * sd)
 
 
-def forecast_cycles(kernel: FleetKernel, states: np.ndarray, future_dose_kg: float,
+def forecast_cycles(kernel: ChainKernel, states: np.ndarray, future_dose_kg: float,
                     threshold_delta_eta: float, walk_sd: float, scatter_sd: float,
                     rng: np.random.Generator, max_flights: int = DEFAULT_MAX_FLIGHTS,
                     ) -> np.ndarray:
@@ -56,7 +56,7 @@ def forecast_cycles(kernel: FleetKernel, states: np.ndarray, future_dose_kg: flo
 
     Parameters
     ----------
-    kernel : FleetKernel
+    kernel : ChainKernel
         The in-place Layers 2-4 kernel.
     states : numpy.ndarray
         Shape (R, 9): per-blade stator (4), rotor (4) masses [kg] and log_exposure [-].
@@ -90,7 +90,7 @@ def forecast_cycles(kernel: FleetKernel, states: np.ndarray, future_dose_kg: flo
     return out
 
 
-def _forecast_block(kernel: FleetKernel, states: np.ndarray, dose: float, thr: float,
+def _forecast_block(kernel: ChainKernel, states: np.ndarray, dose: float, thr: float,
                     walk: float, scat: float, rng: np.random.Generator, max_flights: int,
                     ) -> np.ndarray:
     n = states.shape[0]
@@ -113,7 +113,7 @@ def _forecast_block(kernel: FleetKernel, states: np.ndarray, dose: float, thr: f
             break
         m = idx.size
         d = dose * dose_factors(rng, scat, m) * np.exp(le)
-        kernel.deposition(s, r, d)
+        kernel.step(s, r, d)
         if walk:
             le += walk * rng.standard_normal(m)
         kernel.performance(s, r, eta)

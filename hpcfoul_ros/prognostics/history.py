@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.drivers.fleet import FleetKernel
+from ..core.chain.kernel import ChainKernel
 from ..core.drivers.model import MG
 from ..core.errors import HpcFoulError, check_range
 from .engine_model import HpcFoulingPrognosticsModel
@@ -98,7 +98,7 @@ def estimate_history(model: HpcFoulingPrognosticsModel, doses_mg: np.ndarray,
         mean[i], sd[i] = de.mean(), de.std()
     summary = est.summary(seed=seed)
     states = est.state_samples(samples, rng)
-    fleet = FleetKernel(model.kernel.chain, samples)
+    fleet = ChainKernel(model.kernel.chain.engine, block=samples)
     thr = float(model['wash_threshold_delta_eta'])
     walk = float(model['process_noise']['log_exposure'])
     cyc = forecast_cycles(fleet, states, future * MG, thr, walk, scatter_sd, rng)
@@ -109,7 +109,7 @@ def estimate_history(model: HpcFoulingPrognosticsModel, doses_mg: np.ndarray,
                           prior, band)
 
 
-def forecast_band(kernel: FleetKernel, states: np.ndarray, future_dose_kg: float,
+def forecast_band(kernel: ChainKernel, states: np.ndarray, future_dose_kg: float,
                   walk_sd: float, scatter_sd: float, rng: np.random.Generator,
                   horizon: int) -> dict[str, np.ndarray]:
     """5/50/95 % of the forecast delta_eta for each of the next ``horizon`` flights."""
@@ -120,7 +120,7 @@ def forecast_band(kernel: FleetKernel, states: np.ndarray, future_dose_kg: float
     q = np.empty((horizon, 3))
     for k in range(horizon):
         d = future_dose_kg * dose_factors(rng, scatter_sd, le.size) * np.exp(le)
-        kernel.deposition(s, r, d)
+        kernel.step(s, r, d)
         if walk_sd:
             le += walk_sd * rng.standard_normal(le.size)
         kernel.performance(s, r, eta)

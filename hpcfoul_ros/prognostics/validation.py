@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.chain.environment import SEASONS
-from ..core.drivers.fleet import FleetKernel
+from ..core.chain.kernel import ChainKernel
 from ..core.drivers.model import MG
 from .engine_model import HpcFoulingPrognosticsModel
 from .estimator import EngineEstimator
@@ -58,7 +58,7 @@ def validate(dose_by_season_mg: Mapping[str, float], *, n_engines: int = 100,
              model: HpcFoulingPrognosticsModel | None = None) -> list[EngineOutcome]:
     """Run the seeded synthetic-engine study; one :class:`EngineOutcome` per engine."""
     model = model or HpcFoulingPrognosticsModel(measurement_noise={'delta_eta': noise_sd})
-    fleet = FleetKernel(model.kernel.chain, forecast_samples)
+    fleet = ChainKernel(model.kernel.chain.engine, block=forecast_samples)
     thr = float(model['wash_threshold_delta_eta'])
     walk = float(model['process_noise']['log_exposure'])
     rng = np.random.default_rng(seed)

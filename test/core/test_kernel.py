@@ -18,7 +18,6 @@ from decimal import Decimal as D
 import numpy as np
 import pytest
 from hypothesis import given, settings
-from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from hpcfoul_ros.core.chain.kernel import ChainKernel

@@ -205,8 +205,9 @@ def normalised_deposition(k: DepositionConstants, stator_kg: np.ndarray,
     Returns
     -------
     numpy.ndarray
-        f, (4, E) [-]. The clip to 1 only removes round-off (an ulp above saturation);
-        masses are never negative, so f >= 0.
+        f, (4, E) [-], clipped to [0, 1]: the top clip only removes round-off (an ulp
+        above saturation); the bottom one keeps a negative trial mass (a filter's sigma
+        point) from making Eq. (bridge) undefined.
     """
     f_s, f_r = k.fprogress_rows
     f = np.empty(stator_kg.shape) if out is None else out
@@ -216,4 +217,4 @@ def normalised_deposition(k: DepositionConstants, stator_kg: np.ndarray,
         np.multiply(stator_kg[j], f_s[j], out=fj)
         np.multiply(rotor_kg[j], f_r[j], out=t)
         np.add(fj, t, out=fj)
-    return np.minimum(f, _ONE, out=f)
+    return np.clip(f, _ZERO, _ONE, out=f)
