@@ -24,6 +24,7 @@ from hpcfoul_ros.core import (
     default_environments,
     default_flight_profile,
 )
+from hpcfoul_ros.core.chain.stacking import clean_and_asymptotic
 from hpcfoul_ros.core.drivers.scenarios import annualised, cycles_to_threshold, season_doses_mg
 
 REL = 1e-9
@@ -120,10 +121,11 @@ def doses():
 
 def test_pin_clean_baseline():
     e = default_engine()
-    assert e.clean.eta_clean == pytest.approx(CLEAN['eta_clean'], rel=REL)
-    assert e.clean.delta_eta_inf == pytest.approx(CLEAN['delta_eta_inf'], rel=REL)
+    clean = clean_and_asymptotic(e)
+    assert clean.eta_clean == pytest.approx(CLEAN['eta_clean'], rel=REL)
+    assert clean.delta_eta_inf == pytest.approx(CLEAN['delta_eta_inf'], rel=REL)
     assert e.stacking.t25_k == pytest.approx(CLEAN['t25_k'], rel=REL)
-    assert list(e.clean.clean_pressure_ratio) == pytest.approx(PI0, rel=REL)
+    assert list(clean.clean_pressure_ratio) == pytest.approx(PI0, rel=REL)
     assert list(e.deposition.stator_saturation_kg) == pytest.approx(SATURATION_KG['stator'],
                                                                      rel=REL)
     assert list(e.deposition.rotor_saturation_kg) == pytest.approx(SATURATION_KG['rotor'],

@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from ..core.chain.environment import SEASONS
+from ..core.chain.kernel import ChainKernel
 from ..core.configio import ConfigReader, load_yaml, package_config_dir
-from ..core.drivers.fleet import FleetKernel
 from ..core.drivers.model import MG, ChainModel
 from ..core.drivers.scenarios import season_window_doses
 from ..core.errors import HpcFoulError
@@ -95,7 +95,7 @@ def _simulate(chain: ChainModel, dose_by_season_mg: dict[str, float], econ: Wash
     fps = max(1, econ.flights_per_year // len(SEASONS))
     doses = np.stack([season_window_doses(dose_by_season_mg, s, n_fl, fps) for s in SEASONS])
     rows = np.repeat(intervals, len(SEASONS))  # row = (interval, start season)
-    kern = FleetKernel(chain, rows.size)
+    kern = ChainKernel(chain.engine, block=rows.size)
     s = np.zeros((4, rows.size))
     r = np.zeros((4, rows.size))
     eta = np.empty(rows.size)
@@ -103,7 +103,7 @@ def _simulate(chain: ChainModel, dose_by_season_mg: dict[str, float], econ: Wash
     dose_cols = np.ascontiguousarray((np.tile(doses, (n_t, 1)) * MG).T)  # (flights, rows)
     keep = 1.0 - econ.recovery_fraction
     for n in range(n_fl):
-        kern.deposition(s, r, dose_cols[n])
+        kern.step(s, r, dose_cols[n])
         kern.performance(s, r, eta)
         loss_sum += kern.eta_clean - eta
         due = (n + 1) % rows == 0
