@@ -262,3 +262,45 @@ def test_salvage_refuses_what_it_cannot_read(tmp_path):
     head.write_bytes(b'\x89MCAP0\r\n\x01')  # the magic and a cut header record
     with pytest.raises(BagError, match='nothing to salvage: .*cut inside the record header'):
         open_bag(head, salvage=True)
+
+
+_RSS_PROBE = '''
+import sys
+from pathlib import Path
+def hwm():
+    for line in open('/proc/self/status'):
+        if line.startswith('VmHWM:'):
+            return int(line.split()[1]) * 1024
+from hpcfoul_ros.bag.mcap_reader import McapFile
+from hpcfoul_ros.bag.salvage import salvage_mcap
+before = hwm()
+McapFile(Path(sys.argv[1]))
+salvage_mcap(Path(sys.argv[1]))
+print(hwm() - before)
+'''
+
+
+def test_structure_walk_does_not_map_the_file(tmp_path):
+    # Issue 13 item 1 (peak RSS): walking the record headers of a bag must not pull
+    # the file into the resident set. A 63 MiB file of 2,000 records between which
+    # the walk skips: the walks' peak-RSS growth stays below an eighth of the file
+    # (through mmap the kernel mapped ~64 KiB around every touched header: ~all of it).
+    import subprocess
+    import sys
+    path = tmp_path / 'wide.mcap'
+    with path.open('wb') as fh:
+        w = McapWriter(fh, chunk_size=1024, compression=CompressionType.NONE)
+        w.start(profile='ros2')
+        sid = w.register_schema('std_msgs/msg/Float64', 'ros2msg', b'')
+        cid = w.register_channel('altitude', 'cdr', sid)
+        blob = bytes(32 * 1024)
+        for i in range(2000):
+            w.add_message(cid, i, encode_float64(float(i)), i)
+            w.add_attachment(i, i, f'a{i}', 'application/octet-stream', blob)
+        w.finish()
+    size = path.stat().st_size
+    assert size > 60 * 2**20
+    path.read_bytes()  # in the page cache, as a bag just recorded or copied is
+    res = subprocess.run([sys.executable, '-c', _RSS_PROBE, str(path)], capture_output=True,
+                         text=True, check=True)
+    assert int(res.stdout.split()[-1]) < size / 8

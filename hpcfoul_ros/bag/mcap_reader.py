@@ -1,7 +1,7 @@
 """MCAP structure and chunk access, parsed with :mod:`struct` (no ROS, no mcap library).
 
-:class:`McapFile` walks one file's records once (memory-mapped; chunk bodies are
-not read), collecting schemas, channels, the statistics record and the
+:class:`McapFile` walks one file's records once (record headers read through a
+small buffer; chunk bodies skipped), collecting schemas, channels, statistics and the
 :class:`Segment` list: every chunk, and every run of top-level message records,
 in file order. :func:`read_segment` then reads and decompresses one segment at a
 time (``zstandard``/``lz4``; CRC checked when the chunk has one), so a reader holds
@@ -12,7 +12,6 @@ Record layouts: the MCAP specification (https://mcap.dev/spec), opcodes 0x01-0x0
 
 from __future__ import annotations
 
-import mmap
 import os
 import struct
 import zlib
@@ -27,6 +26,7 @@ __all__ = [
     'MESSAGE_HEADER',
     'OPCODE_NAMES',
     'RECORD_HEADER',
+    'FileReader',
     'McapFile',
     'Segment',
     'check_framing',
@@ -83,6 +83,24 @@ class Segment:
     crc: int
     start_ns: int
     end_ns: int
+
+
+class FileReader:
+    """Positional reads of an open file through its (small) read buffer.
+
+    The structure walk reads record headers this way instead of memory-mapping the
+    file: a mapped page that is touched counts in the process's resident set, and
+    the kernel maps pages around each touched one, so walking the headers of a
+    large bag through ``mmap`` raised the peak RSS by about a fifth of the file size.
+    """
+
+    def __init__(self, fh: BinaryIO) -> None:
+        self._fh = fh
+
+    def read(self, pos: int, n: int) -> bytes:
+        """Up to ``n`` bytes at file offset ``pos`` (fewer at the end of the file)."""
+        self._fh.seek(pos)
+        return self._fh.read(n)
 
 
 def read_string(data: Any, pos: int) -> tuple[str, int]:
@@ -150,53 +168,52 @@ class McapFile:
                 size = os.fstat(fh.fileno()).st_size
                 if size < 16:
                     raise BagError(f'bag {path}: not an MCAP file ({size} bytes)')
-                data = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+                self._walk(FileReader(fh), size)
         except OSError as err:
             raise BagOSError.wrap(f'bag {path}: cannot read ({err.strerror or err})',
                                   err) from err
-        try:
-            self._walk(data, size)
-        finally:
-            data.close()
 
-    def _walk(self, data: Any, size: int) -> None:
+    def _walk(self, rd: FileReader, size: int) -> None:
         path = self.path
-        if size < 16 or data[:8] != MCAP_MAGIC:
+        if rd.read(0, 8) != MCAP_MAGIC:
             raise BagError(f'bag {path}: not an MCAP file (bad magic)')
-        if data[-8:] != MCAP_MAGIC or size < 8 + 9 + 20 + 8:
+        if rd.read(size - 8, 8) != MCAP_MAGIC or size < 8 + 9 + 20 + 8:
             raise BagError(f'bag {path}: truncated MCAP (no footer; the recording was cut '
                            'off or not closed)')
         foot = size - 8 - 29
-        if data[foot] != _OP_FOOTER:
+        footer = rd.read(foot, 17)
+        if footer[0] != _OP_FOOTER:
             raise BagError(f'bag {path}: truncated MCAP (no footer record before the end '
                            'magic)')
-        summary_start = _U64.unpack_from(data, foot + 9)[0]
+        summary_start = _U64.unpack_from(footer, 9)[0]
         pos = 8
         data_end = summary_start if summary_start else foot
         run_start: int | None = None
         run_t0 = run_t1 = 0
         while pos < data_end:
-            if pos + 9 > size:
+            head = rd.read(pos, 23)  # record header, and a message's channel/sequence/time
+            if len(head) < 9:
                 raise self.corrupt(f'record header at byte {pos} runs past the end')
-            op, length = RECORD_HEADER.unpack_from(data, pos)
+            op, length = RECORD_HEADER.unpack_from(head)
             body = pos + 9
             end = body + length
-            if end > size or (op == 0 and pos > 8):
+            if end > size or (op == 0 and pos > 8) or (op == _OP_MESSAGE and len(head) < 23):
                 raise self.corrupt(f'record at byte {pos} (opcode 0x{op:02x}, {length} bytes) '
                                    f'runs past the end of the {size}-byte file')
             if op == _OP_MESSAGE:
                 if run_start is None:
                     run_start, run_t0, run_t1 = pos, 2**63, 0
-                t = _U64.unpack_from(data, body + 6)[0]
+                t = _U64.unpack_from(head, 15)[0]
                 run_t0, run_t1 = min(run_t0, t), max(run_t1, t)
             elif run_start is not None and op not in (_OP_SCHEMA, _OP_CHANNEL):
                 self.segments.append(Segment(path, run_start, pos - run_start, '',
                                              pos - run_start, 0, run_t0, run_t1))
                 run_start = None
             if op == _OP_CHUNK:
-                self.segments.append(self.chunk_segment(data, pos, body, end))
+                self.segments.append(self.chunk_segment(rd.read(body, min(length, 4096)),
+                                                        pos, length))
             elif op in (_OP_SCHEMA, _OP_CHANNEL):
-                self.definition(op, data, body, end)
+                self.definition(op, rd.read(body, length), 0, length, at=pos)
             elif op == _OP_DATA_END:
                 break
             pos = end
@@ -205,24 +222,35 @@ class McapFile:
                                          0, run_t0, run_t1))
         if summary_start:
             self.has_summary = True
-            self._summary(data, summary_start, foot)
+            self._summary(rd.read(summary_start, foot - summary_start), summary_start)
 
-    def chunk_segment(self, data: Any, pos: int, body: int, end: int) -> Segment:
-        """The :class:`Segment` of the chunk record at ``pos`` (body ``body:end``)."""
-        t0, t1, usize, crc = _CHUNK.unpack_from(data, body)
-        clen = _U32.unpack_from(data, body + 28)[0]
-        if body + 40 + clen > end:
-            raise self.corrupt(f'chunk at byte {pos} has a {clen}-byte compression name')
-        comp = bytes(data[body + 32:body + 32 + clen]).decode('ascii', 'replace')
-        rlen = _U64.unpack_from(data, body + 32 + clen)[0]
-        roff = body + 40 + clen
-        if roff + rlen > end:
+    def chunk_segment(self, head: bytes, pos: int, length: int) -> Segment:
+        """The :class:`Segment` of the chunk record at byte ``pos`` of the file.
+
+        ``head``: the first bytes of the record body (at least its 40-byte header and
+        compression name); ``length``: the record's body length [bytes].
+        """
+        try:
+            t0, t1, usize, crc = _CHUNK.unpack_from(head)
+            clen = _U32.unpack_from(head, 28)[0]
+            if 40 + clen > min(length, len(head)):
+                raise struct.error('compression name overruns the chunk header')
+            comp = head[32:32 + clen].decode('ascii', 'replace')
+            rlen = _U64.unpack_from(head, 32 + clen)[0]
+        except struct.error as err:
+            raise self.corrupt(f'chunk at byte {pos} has a malformed header ({err})') from err
+        if 40 + clen + rlen > length:
             raise self.corrupt(f'chunk at byte {pos} holds {rlen} bytes of records in '
-                               f'a {end - body}-byte record')
-        return Segment(self.path, roff, rlen, comp, usize, crc, t0, t1)
+                               f'a {length}-byte record')
+        return Segment(self.path, pos + 9 + 40 + clen, rlen, comp, usize, crc, t0, t1)
 
-    def definition(self, op: int, data: Any, body: int, end: int) -> None:
-        """Record a schema (0x03) or channel (0x04) record whose body is at ``body``."""
+    def definition(self, op: int, data: Any, body: int, end: int, *,
+                   at: int | None = None) -> None:
+        """Record a schema (0x03) or channel (0x04) record whose body is ``data[body:end]``.
+
+        ``at``: the record's file offset, for messages (default ``body - 9``).
+        """
+        where = body - 9 if at is None else at
         try:
             if op == _OP_SCHEMA:
                 sid = _U16.unpack_from(data, body)[0]
@@ -235,18 +263,21 @@ class McapFile:
                 enc, q = read_string(data, q)
                 self.channels[cid] = (topic, sid, enc)
         except (struct.error, UnicodeDecodeError) as err:
-            raise self.corrupt(f'bad schema/channel record at byte {body - 9}') from err
+            raise self.corrupt(f'bad schema/channel record at byte {where}') from err
         if q > end:
-            raise self.corrupt(f'schema/channel record at byte {body - 9} overruns itself')
+            raise self.corrupt(f'schema/channel record at byte {where} overruns itself')
 
-    def _summary(self, data: Any, pos: int, foot: int) -> None:
+    def _summary(self, data: bytes, base: int) -> None:
+        pos, foot = 0, len(data)
         while pos < foot:
+            if pos + 9 > foot:
+                raise self.corrupt(f'summary record at byte {base + pos} runs into the footer')
             op, length = RECORD_HEADER.unpack_from(data, pos)
             body, end = pos + 9, pos + 9 + length
             if end > foot:
-                raise self.corrupt(f'summary record at byte {pos} runs into the footer')
+                raise self.corrupt(f'summary record at byte {base + pos} runs into the footer')
             if op in (_OP_SCHEMA, _OP_CHANNEL):
-                self.definition(op, data, body, end)
+                self.definition(op, data, body, end, at=base + pos)
             elif op == _OP_STATISTICS:
                 self.message_count = _U64.unpack_from(data, body)[0]
                 n = _U32.unpack_from(data, body + 42)[0]

@@ -19,7 +19,6 @@ time the lost chunk started at, why).
 
 from __future__ import annotations
 
-import mmap
 import os
 import struct
 from dataclasses import dataclass
@@ -32,6 +31,7 @@ from .mcap_reader import (
     MESSAGE_HEADER,
     OPCODE_NAMES,
     RECORD_HEADER,
+    FileReader,
     McapFile,
     Segment,
     decompress_segment,
@@ -197,20 +197,15 @@ def salvage_mcap(path: Path) -> tuple[McapFile, FileSalvage]:
     try:
         with path.open('rb') as fh:
             size = os.fstat(fh.fileno()).st_size
-            if size < 8:
-                raise BagError(f'bag {path}: not an MCAP file ({size} bytes)')
-            data = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+            rd = FileReader(fh)
+            if size < 8 or rd.read(0, 8) != MCAP_MAGIC:
+                raise BagError(f'bag {path}: not an MCAP file (bad magic)')
+            return _walk(path, rd, size)
     except OSError as err:
         raise BagOSError.wrap(f'bag {path}: cannot read ({err.strerror or err})', err) from err
-    try:
-        if data[:8] != MCAP_MAGIC:
-            raise BagError(f'bag {path}: not an MCAP file (bad magic)')
-        return _walk(path, data, size)
-    finally:
-        data.close()
 
 
-def _walk(path: Path, data: Any, size: int) -> tuple[McapFile, FileSalvage]:
+def _walk(path: Path, rd: FileReader, size: int) -> tuple[McapFile, FileSalvage]:
     mf = McapFile(path, scan=False)
     pos = 8
     messages = chunks = 0
@@ -232,18 +227,19 @@ def _walk(path: Path, data: Any, size: int) -> tuple[McapFile, FileSalvage]:
         if pos == size:
             reason = f'the file ends at byte {size}, between records, before its data end'
             break
-        if pos + 9 > size:
+        head = rd.read(pos, 23)  # record header, and a message's channel/sequence/time
+        if len(head) < 9:
             reason = f'cut inside the record header at byte {pos}'
             break
-        op, length = RECORD_HEADER.unpack_from(data, pos)
+        op, length = RECORD_HEADER.unpack_from(head)
         body, end = pos + 9, pos + 9 + length
         name = OPCODE_NAMES.get(op, f'0x{op:02x}')
         if op == 0 or (op == 1 and pos != 8):
             reason = f'corrupt record (opcode 0x{op:02x}) at byte {pos}'
             break
         if end > size:
-            if op == 6 and body + 8 <= size:
-                lost_t = _U64.unpack_from(data, body)[0]
+            if op == 6 and len(head) >= 17:
+                lost_t = _U64.unpack_from(head, 9)[0]
             reason = (f'cut inside the {name} record at byte {pos} ({size - pos} of its '
                       f'{9 + length} bytes present)')
             break
@@ -251,7 +247,7 @@ def _walk(path: Path, data: Any, size: int) -> tuple[McapFile, FileSalvage]:
             if length < _MSG_MIN:
                 reason = f'corrupt message record at byte {pos}'
                 break
-            t = _U64.unpack_from(data, body + 6)[0]
+            t = _U64.unpack_from(head, 15)[0]
             if run_start is None:
                 run_start, run_t0, run_t1 = pos, t, t
             run_t0, run_t1 = min(run_t0, t), max(run_t1, t)
@@ -261,11 +257,12 @@ def _walk(path: Path, data: Any, size: int) -> tuple[McapFile, FileSalvage]:
             close_run(pos)
         try:
             if op == 6:
-                if body + 8 <= size:
-                    lost_t = _U64.unpack_from(data, body)[0]
-                seg = mf.chunk_segment(data, pos, body, end)
-                buf = decompress_segment(seg, bytes(data[seg.offset:seg.offset + seg.length]))
+                if len(head) >= 17:
+                    lost_t = _U64.unpack_from(head, 9)[0]
+                seg = mf.chunk_segment(rd.read(body, min(length, 4096)), pos, length)
+                buf = decompress_segment(seg, rd.read(seg.offset, seg.length))
                 n, c0, c1 = _chunk_records(mf, seg, buf)
+                del buf
                 mf.segments.append(Segment(path, seg.offset, seg.length, seg.compression,
                                            seg.uncompressed_size, seg.crc,
                                            min(c0, seg.start_ns), max(c1, seg.end_ns)))
@@ -275,7 +272,7 @@ def _walk(path: Path, data: Any, size: int) -> tuple[McapFile, FileSalvage]:
                 if n:
                     t_min, t_max = min(t_min, c0), max(t_max, c1)
             elif op in (3, 4):
-                mf.definition(op, data, body, end)
+                mf.definition(op, rd.read(body, length), 0, length, at=pos)
         except (BagError, struct.error) as err:
             reason = f'the {name} record at byte {pos} fails verification ({err})'
             break
