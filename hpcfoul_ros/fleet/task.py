@@ -20,7 +20,7 @@ from typing import Any
 
 from ..core.errors import HpcFoulError
 
-__all__ = ['CONFIG_KEYS', 'replay_bag_task', 'worker_context']
+__all__ = ['CONFIG_KEYS', 'replay_bag_task', 'warm_up', 'worker_context']
 
 #: The ``hpcfoul`` common options a worker needs to rebuild the model configuration.
 CONFIG_KEYS = ('engine', 'environments', 'flight_profile', 'engine_deck', 'profile',
@@ -40,6 +40,17 @@ def worker_context(config: dict[str, Any]) -> Any:
         _CONTEXTS.clear()  # one configuration per run: keep one
         _CONTEXTS[key] = ctx
     return ctx
+
+
+def warm_up(config: dict[str, Any]) -> int:
+    """Load ``config`` and import the replay modules in this worker; return its pid.
+
+    ``client.run(warm_up, config)`` before a timed run keeps start-up out of the clock.
+    """
+    from .. import bag_io, cli_bags  # noqa: F401 - imported for their start-up cost
+
+    worker_context(config)
+    return os.getpid()
 
 
 def _rss_bytes() -> int:

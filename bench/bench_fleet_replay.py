@@ -1,0 +1,257 @@
+#!/usr/bin/env python3
+"""Fleet replay on Dask: 2 workers vs 1, per-worker RSS, where the run stops scaling.
+
+Issue 13 item 4. A fleet of ``--engines`` engines (default 16), each with
+``--bags`` bags (default 4) of ``--flights`` Marrakech / Beijing return flights
+(default 5: 20 flights per engine), generated once with ``hpcfoul make-bag`` into
+``--work-dir``. Engines share the bag files (half RAK, half PEK, consecutive days):
+each engine still has its own state, so the replay work per engine is the same as
+with its own recordings. In the same run:
+
+- sequential: the per-bag task (:func:`hpcfoul_ros.fleet.task.replay_bag_task`, the
+  single replay driver) for every bag of every engine in one process, no Dask:
+  the baseline;
+- Dask, 1 worker and 2 workers (LocalCluster on 127.0.0.1, one thread each,
+  processes): :func:`hpcfoul_ros.fleet.runner.run_fleet`, registry and Parquet
+  included; the cluster's start-up is not timed, each worker's model configuration
+  is loaded before the clock starts;
+- the cost the client pays per bag, which caps scaling: the Dask round trip of a
+  no-op task (one in flight, as each engine's chain is) and the scheduler's cost per
+  task (2,000 no-ops in flight), and the registry write per bag (one transaction +
+  the state file), measured on the run's states and on an engine-year-size state
+  (1,460 flights in the tracker's flight list).
+
+Per-worker RSS: each task reports its worker's RSS after the bag; flat = the last
+bag's RSS within 10 % of the RSS after the worker's second bag.
+
+Usage: ``python bench/bench_fleet_replay.py [--quick] [--engines N] [--bags B]
+[--flights F]``; the last line of stdout is one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+TARGET_SPEEDUP = 1.7  # issue 13 item 4: 2 workers vs 1 on 2 cores
+RSS_TOLERANCE = 0.10
+FLIGHTS_PER_YEAR = 1460  # 4 return flights a day (make-bag's default schedule), DESIGN.md s.3
+
+
+def ensure_bags(work: Path, bags: int, flights: int) -> list[Path]:
+    """``bags`` RAK and ``bags`` PEK bags of ``flights`` flights (generated once)."""
+    from hpcfoul_ros.cli import main as hpcfoul
+
+    out = []
+    for airport, month in (('RAK', '07'), ('PEK', '04')):
+        for i in range(bags):
+            bag = work / f'{airport.lower()}_{flights}f_{i}'
+            marker = bag.with_suffix('.ok')
+            start = f'2026-{month}-{1 + 2 * i:02d}T05:00:00Z'
+            want = ['make-bag', '--airport', airport, '--start', start, '--flights',
+                    str(flights), '--out', str(bag)]
+            if not (marker.is_file() and marker.read_text() == json.dumps(want)):
+                shutil.rmtree(bag, ignore_errors=True)
+                with contextlib.redirect_stdout(io.StringIO()):
+                    if hpcfoul(want) != 0:
+                        raise SystemExit(f'make-bag failed: {want}')
+                marker.write_text(json.dumps(want))
+            out.append(bag)
+    return out
+
+
+def manifest_rows(bags: list[Path], engines: int, per_engine: int) -> list[dict[str, str]]:
+    rak, pek = bags[:per_engine], bags[per_engine:]
+    rows = []
+    for e in range(engines):
+        own = rak if e % 2 == 0 else pek
+        for b in own:
+            rows.append({'engine_serial': f'ESN-{e:04d}', 'bag': str(b),
+                         'airport': 'RAK' if e % 2 == 0 else 'PEK'})
+    return rows
+
+
+def sequential(jobs: list[Any]) -> tuple[float, int]:
+    from hpcfoul_ros.fleet.task import replay_bag_task, warm_up
+
+    warm_up({})
+    t = time.perf_counter()
+    flights = 0
+    for job in jobs:
+        state = replay = None
+        for bag in job.bags:
+            res = replay_bag_task({}, bag.path, bag.airport, state, replay)
+            assert res['ok'], res
+            state, replay = res['state'], res['replay']
+            flights += len(res['flights'])
+    return time.perf_counter() - t, flights
+
+
+def dask_run(jobs: list[Any], workers: int, work: Path) -> dict[str, Any]:
+    from distributed import Client, LocalCluster
+
+    from hpcfoul_ros.fleet.runner import LOOPBACK, run_fleet
+    from hpcfoul_ros.fleet.task import warm_up
+
+    out = work / f'out_{workers}w'
+    shutil.rmtree(out, ignore_errors=True)
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
+                      scheduler_port=0, dashboard_address=None, silence_logs=40) as cluster, \
+            Client(cluster) as client:
+        client.run(warm_up, {})  # model configuration and imports before the clock
+        t = time.perf_counter()
+        run = run_fleet(jobs, out, out / 'fleet.sqlite', {}, client=client, progress=False)
+        wall = time.perf_counter() - t
+        overhead = scheduler_overhead(client) if workers == 1 else None
+    rss = {}
+    for pid, seq in run.worker_rss.items():
+        base = seq[1] if len(seq) > 1 else seq[0]
+        rss[pid] = {'after_2nd_bag_mb': base / 2**20, 'last_mb': seq[-1] / 2**20,
+                    'max_mb': max(seq) / 2**20, 'bags': len(seq),
+                    'growth': seq[-1] / base - 1.0}
+    return {'wall_s': wall, 'run': run, 'rss': rss, 'overhead': overhead, 'out': out}
+
+
+def _noop(x: Any = None) -> Any:
+    return x
+
+
+def scheduler_overhead(client: Any) -> dict[str, float]:
+    """Round trip of one chained no-op task, and scheduler cost per task with many in flight."""
+    n = 200
+    t = time.perf_counter()
+    x = None
+    for _ in range(n):
+        x = client.submit(_noop, x, pure=False).result()
+    chained = (time.perf_counter() - t) / n
+    m = 2000
+    t = time.perf_counter()
+    client.gather(client.map(_noop, range(m), pure=False))
+    flood = (time.perf_counter() - t) / m
+    return {'round_trip_s': chained, 'per_task_s': flood}
+
+
+def registry_cost(work: Path, result: dict[str, Any], year_flights: int) -> dict[str, float]:
+    """Seconds per :meth:`Registry.record_bag` + state file, run-size and year-size state."""
+    from hpcfoul_ros.core.streaming.state_store import save_state
+    from hpcfoul_ros.fleet.registry import Registry
+
+    big = json.loads(json.dumps(result))
+    fl = big['state']['flights']
+    big['state']['flights'] = [dict(fl[i % len(fl)], cycle=i + 1) for i in range(year_flights)]
+    out = {}
+    for name, res in (('run_state', result), ('year_state', big)):
+        db = work / f'registry_{name}.sqlite'
+        for suffix in ('', '-wal', '-shm'):
+            Path(f'{db}{suffix}').unlink(missing_ok=True)
+        with Registry(db) as reg:
+            n = 30
+            t = time.perf_counter()
+            for i in range(n):
+                r = dict(res, flights=[dict(f, cycle=f['cycle'] + 1000 * i)
+                                       for f in res['flights']])
+                reg.record_bag('ESN-X', f'bag{i}', 'digest', r)
+                save_state(work / f'{name}.state.json', 'ESN-X', r['state'], r['replay'])
+            out[name] = (time.perf_counter() - t) / n
+        out[f'{name}_bytes'] = len(json.dumps(res['state']))
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--engines', type=int, default=16)
+    ap.add_argument('--bags', type=int, default=4, help='bags per engine')
+    ap.add_argument('--flights', type=int, default=5, help='flights per bag')
+    ap.add_argument('--quick', action='store_true', help='4 engines x 2 bags x 2 flights')
+    ap.add_argument('--work-dir', default=str(Path(tempfile.gettempdir()) / 'hpcfoul_fleet'))
+    args = ap.parse_args()
+    if args.quick:
+        args.engines, args.bags, args.flights = 4, 2, 2
+    work = Path(args.work_dir)
+    work.mkdir(parents=True, exist_ok=True)
+    from hpcfoul_ros.fleet.manifest import read_manifest
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from test.fleet.conftest import write_manifest
+
+    load_before = os.getloadavg()
+    bags = ensure_bags(work, args.bags, args.flights)
+    rows = manifest_rows(bags, args.engines, args.bags)
+    jobs = read_manifest(write_manifest(work / 'manifest.csv', rows))
+    n_bags = len(rows)
+    print(f'{args.engines} engines x {args.bags} bags x {args.flights} flights = '
+          f'{n_bags} bags; load average {load_before}', file=sys.stderr)
+    seq_s, flights = sequential(jobs)
+    print(f'sequential: {seq_s:.2f} s', file=sys.stderr)
+    one = dask_run(jobs, 1, work)
+    print(f'dask 1 worker: {one["wall_s"]:.2f} s', file=sys.stderr)
+    two = dask_run(jobs, 2, work)
+    print(f'dask 2 workers: {two["wall_s"]:.2f} s', file=sys.stderr)
+    assert one['run'].flights == two['run'].flights == flights
+    import pyarrow.parquet as pq
+
+    same = (pq.read_table(one['out'] / 'flights.parquet').drop(['bag'])
+            .equals(pq.read_table(two['out'] / 'flights.parquet').drop(['bag'])))
+    from hpcfoul_ros.fleet.task import replay_bag_task
+
+    sample = replay_bag_task({}, jobs[0].bags[0].path, jobs[0].bags[0].airport, None, None)
+    reg = registry_cost(work, sample, FLIGHTS_PER_YEAR)
+    load_after = os.getloadavg()
+    speedup = one['wall_s'] / two['wall_s']
+    per_flight = one['run'].task_seconds / flights
+    rss_flat = all(abs(r['growth']) <= RSS_TOLERANCE for d in (one, two)
+                   for r in d['rss'].values() if r['bags'] > 2)
+    res = {
+        'engines': args.engines, 'bags': n_bags, 'flights': flights,
+        'flights_per_bag': args.flights,
+        'sequential_s': seq_s, 'dask_1_worker_s': one['wall_s'], 'dask_2_workers_s': two['wall_s'],
+        'speedup_2_vs_1': speedup, 'target_speedup': TARGET_SPEEDUP,
+        'speedup_ok': speedup >= TARGET_SPEEDUP,
+        'dask_1_worker_vs_sequential': seq_s / one['wall_s'],
+        'worker_seconds_per_flight': per_flight,
+        'worker_seconds_per_bag': one['run'].task_seconds / n_bags,
+        'engine_year_s': per_flight * FLIGHTS_PER_YEAR,
+        'client_registry_s_per_bag': one['run'].registry_seconds / n_bags,
+        'registry_record_s': {k: v for k, v in reg.items()},
+        'scheduler': one['overhead'],
+        'rss_per_worker_1': list(one['rss'].values()),
+        'rss_per_worker_2': list(two['rss'].values()),
+        'rss_flat': rss_flat, 'same_flights_1_vs_2_workers': same,
+        'load_average_before': load_before, 'load_average_after': load_after,
+        'cpus': os.cpu_count(),
+    }
+    print(f'fleet replay {flights} flights ({n_bags} bags): sequential {seq_s:.2f} s, dask 1 '
+          f'worker {one["wall_s"]:.2f} s, 2 workers {two["wall_s"]:.2f} s')
+    print(f'  speedup 2 vs 1 workers: {speedup:.2f}x (target >= {TARGET_SPEEDUP}x: '
+          f'{"ok" if res["speedup_ok"] else "MISSED"}); 1 worker vs sequential: '
+          f'{res["dask_1_worker_vs_sequential"]:.2f}x')
+    print(f'  per flight on a worker {per_flight * 1e3:.1f} ms -> one engine-year '
+          f'({FLIGHTS_PER_YEAR} flights) {res["engine_year_s"]:.1f} s')
+    print(f'  per bag: worker {res["worker_seconds_per_bag"] * 1e3:.1f} ms, client registry + '
+          f'state file {res["client_registry_s_per_bag"] * 1e3:.2f} ms; record_bag at '
+          f'engine-year state ({reg["year_state_bytes"] / 1e3:.0f} kB) '
+          f'{reg["year_state"] * 1e3:.2f} ms')
+    print(f'  dask: chained round trip {one["overhead"]["round_trip_s"] * 1e3:.2f} ms, '
+          f'{one["overhead"]["per_task_s"] * 1e3:.3f} ms per task in flight')
+    for label, d in (('1 worker', one), ('2 workers', two)):
+        for r in d['rss'].values():
+            print(f'  RSS {label}: {r["after_2nd_bag_mb"]:.0f} MB after 2nd bag -> '
+                  f'{r["last_mb"]:.0f} MB after bag {r["bags"]} ({r["growth"] * 100:+.1f} %)')
+    print(f'  RSS flat (within {RSS_TOLERANCE * 100:.0f} %): {rss_flat}; same flights 1 vs 2 '
+          f'workers: {same}; load average before {load_before[0]:.2f}, after '
+          f'{load_after[0]:.2f} on {os.cpu_count()} CPUs')
+    print(json.dumps(res, default=str))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
