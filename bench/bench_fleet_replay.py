@@ -21,8 +21,8 @@ with its own recordings. In the same run:
   the state file), measured on the run's states and on an engine-year-size state
   (1,460 flights in the tracker's flight list).
 
-Per-worker RSS: each task reports its worker's RSS after the bag; flat = the last
-bag's RSS within 10 % of the RSS after the worker's second bag.
+Per-worker RSS: each task reports its worker's RSS at its end; flat = the last
+task's RSS within 10 % of the RSS after the worker's second task.
 
 Usage: ``python bench/bench_fleet_replay.py [--quick] [--engines N] [--bags B]
 [--flights F]``; the last line of stdout is one JSON object.
@@ -96,7 +96,7 @@ def sequential(jobs: list[Any]) -> tuple[float, int]:
     return time.perf_counter() - t, flights
 
 
-def dask_run(jobs: list[Any], workers: int, work: Path) -> dict[str, Any]:
+def dask_run(jobs: list[Any], workers: int, work: Path, bags_per_task: int) -> dict[str, Any]:
     from distributed import Client, LocalCluster
 
     from hpcfoul_ros.fleet.runner import LOOPBACK, run_fleet
@@ -108,17 +108,26 @@ def dask_run(jobs: list[Any], workers: int, work: Path) -> dict[str, Any]:
                       scheduler_port=0, dashboard_address=None, silence_logs=40) as cluster, \
             Client(cluster) as client:
         client.run(warm_up, {})  # model configuration and imports before the clock
+        warm = work / f'warm_{workers}w'  # the client's imports (pyarrow, tqdm ...) too
+        shutil.rmtree(warm, ignore_errors=True)
+        run_fleet([type(jobs[0])(jobs[0].serial, jobs[0].bags[:1])], warm, warm / 'w.sqlite',
+                  {}, client=client, progress=False)
         t = time.perf_counter()
-        run = run_fleet(jobs, out, out / 'fleet.sqlite', {}, client=client, progress=False)
+        c = time.process_time()  # the client and, in a LocalCluster, the scheduler
+        run = run_fleet(jobs, out, out / 'fleet.sqlite', {}, client=client, progress=False,
+                        bags_per_task=bags_per_task)
         wall = time.perf_counter() - t
+        client_cpu = time.process_time() - c
         overhead = scheduler_overhead(client) if workers == 1 else None
     rss = {}
     for pid, seq in run.worker_rss.items():
         base = seq[1] if len(seq) > 1 else seq[0]
-        rss[pid] = {'after_2nd_bag_mb': base / 2**20, 'last_mb': seq[-1] / 2**20,
-                    'max_mb': max(seq) / 2**20, 'bags': len(seq),
+        rss[pid] = {'after_2nd_task_mb': base / 2**20, 'last_mb': seq[-1] / 2**20,
+                    'max_mb': max(seq) / 2**20, 'tasks': len(seq),
                     'growth': seq[-1] / base - 1.0}
-    return {'wall_s': wall, 'run': run, 'rss': rss, 'overhead': overhead, 'out': out}
+    return {'wall_s': wall, 'run': run, 'rss': rss, 'overhead': overhead, 'out': out,
+            'client_cpu_s': client_cpu,
+            'worker_cpu_share': run.task_cpu_seconds / max(run.task_seconds, 1e-9)}
 
 
 def _noop(x: Any = None) -> Any:
@@ -171,6 +180,8 @@ def main() -> int:
     ap.add_argument('--engines', type=int, default=16)
     ap.add_argument('--bags', type=int, default=4, help='bags per engine')
     ap.add_argument('--flights', type=int, default=5, help='flights per bag')
+    ap.add_argument('--bags-per-task', type=int, default=4, help='as fleet-replay')
+    ap.add_argument('--repeats', type=int, default=2, help='runs of each worker count (best)')
     ap.add_argument('--quick', action='store_true', help='4 engines x 2 bags x 2 flights')
     ap.add_argument('--work-dir', default=str(Path(tempfile.gettempdir()) / 'hpcfoul_fleet'))
     args = ap.parse_args()
@@ -192,10 +203,15 @@ def main() -> int:
           f'{n_bags} bags; load average {load_before}', file=sys.stderr)
     seq_s, flights = sequential(jobs)
     print(f'sequential: {seq_s:.2f} s', file=sys.stderr)
-    one = dask_run(jobs, 1, work)
-    print(f'dask 1 worker: {one["wall_s"]:.2f} s', file=sys.stderr)
-    two = dask_run(jobs, 2, work)
-    print(f'dask 2 workers: {two["wall_s"]:.2f} s', file=sys.stderr)
+    runs: dict[int, list[dict[str, Any]]] = {1: [], 2: []}
+    for rep in range(args.repeats):  # alternating, so a load change hits both alike
+        for w in (1, 2):
+            runs[w].append(dask_run(jobs, w, work, args.bags_per_task))
+            print(f'dask {w} worker(s), run {rep + 1}: {runs[w][-1]["wall_s"]:.2f} s',
+                  file=sys.stderr)
+    one = min(runs[1], key=lambda d: d['wall_s'])
+    two = min(runs[2], key=lambda d: d['wall_s'])
+    one['overhead'] = runs[1][0]['overhead']
     assert one['run'].flights == two['run'].flights == flights
     import pyarrow.parquet as pq
 
@@ -209,10 +225,11 @@ def main() -> int:
     speedup = one['wall_s'] / two['wall_s']
     per_flight = one['run'].task_seconds / flights
     rss_flat = all(abs(r['growth']) <= RSS_TOLERANCE for d in (one, two)
-                   for r in d['rss'].values() if r['bags'] > 2)
+                   for r in d['rss'].values() if r['tasks'] > 2)
     res = {
         'engines': args.engines, 'bags': n_bags, 'flights': flights,
-        'flights_per_bag': args.flights,
+        'flights_per_bag': args.flights, 'bags_per_task': args.bags_per_task,
+        'tasks': one['run'].tasks,
         'sequential_s': seq_s, 'dask_1_worker_s': one['wall_s'], 'dask_2_workers_s': two['wall_s'],
         'speedup_2_vs_1': speedup, 'target_speedup': TARGET_SPEEDUP,
         'speedup_ok': speedup >= TARGET_SPEEDUP,
@@ -221,6 +238,11 @@ def main() -> int:
         'worker_seconds_per_bag': one['run'].task_seconds / n_bags,
         'engine_year_s': per_flight * FLIGHTS_PER_YEAR,
         'client_registry_s_per_bag': one['run'].registry_seconds / n_bags,
+        'client_cpu_s_per_bag_1': one['client_cpu_s'] / n_bags,
+        'client_cpu_s_per_bag_2': two['client_cpu_s'] / n_bags,
+        'worker_cpu_share_1': one['worker_cpu_share'],
+        'worker_cpu_share_2': two['worker_cpu_share'],
+        'all_walls_s': {w: [d['wall_s'] for d in v] for w, v in runs.items()},
         'registry_record_s': {k: v for k, v in reg.items()},
         'scheduler': one['overhead'],
         'rss_per_worker_1': list(one['rss'].values()),
@@ -229,7 +251,8 @@ def main() -> int:
         'load_average_before': load_before, 'load_average_after': load_after,
         'cpus': os.cpu_count(),
     }
-    print(f'fleet replay {flights} flights ({n_bags} bags): sequential {seq_s:.2f} s, dask 1 '
+    print(f'fleet replay {flights} flights ({n_bags} bags, {one["run"].tasks} tasks of '
+          f'{args.bags_per_task} bags): sequential {seq_s:.2f} s, dask 1 '
           f'worker {one["wall_s"]:.2f} s, 2 workers {two["wall_s"]:.2f} s')
     print(f'  speedup 2 vs 1 workers: {speedup:.2f}x (target >= {TARGET_SPEEDUP}x: '
           f'{"ok" if res["speedup_ok"] else "MISSED"}); 1 worker vs sequential: '
@@ -240,12 +263,16 @@ def main() -> int:
           f'state file {res["client_registry_s_per_bag"] * 1e3:.2f} ms; record_bag at '
           f'engine-year state ({reg["year_state_bytes"] / 1e3:.0f} kB) '
           f'{reg["year_state"] * 1e3:.2f} ms')
+    print(f'  client + scheduler CPU per bag: {res["client_cpu_s_per_bag_1"] * 1e3:.1f} ms '
+          f'(1 worker), {res["client_cpu_s_per_bag_2"] * 1e3:.1f} ms (2 workers); CPU share of '
+          f'a worker while it replays: {one["worker_cpu_share"]:.2f} (1 worker), '
+          f'{two["worker_cpu_share"]:.2f} (2 workers)')
     print(f'  dask: chained round trip {one["overhead"]["round_trip_s"] * 1e3:.2f} ms, '
           f'{one["overhead"]["per_task_s"] * 1e3:.3f} ms per task in flight')
     for label, d in (('1 worker', one), ('2 workers', two)):
         for r in d['rss'].values():
-            print(f'  RSS {label}: {r["after_2nd_bag_mb"]:.0f} MB after 2nd bag -> '
-                  f'{r["last_mb"]:.0f} MB after bag {r["bags"]} ({r["growth"] * 100:+.1f} %)')
+            print(f'  RSS {label}: {r["after_2nd_task_mb"]:.0f} MB after 2nd task -> '
+                  f'{r["last_mb"]:.0f} MB after task {r["tasks"]} ({r["growth"] * 100:+.1f} %)')
     print(f'  RSS flat (within {RSS_TOLERANCE * 100:.0f} %): {rss_flat}; same flights 1 vs 2 '
           f'workers: {same}; load average before {load_before[0]:.2f}, after '
           f'{load_after[0]:.2f} on {os.cpu_count()} CPUs')

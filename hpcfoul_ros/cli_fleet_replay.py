@@ -20,6 +20,7 @@ __all__ = ['cmd_fleet_replay', 'cmd_fleet_status', 'cmd_fleet_wash', 'register']
 
 MAX_WORKERS = 1024
 MAX_THREADS = 64
+MAX_BAGS_PER_TASK = 1000
 
 
 def _config(args: argparse.Namespace) -> dict[str, Any]:
@@ -63,6 +64,9 @@ def cmd_fleet_replay(args: argparse.Namespace) -> dict[str, Any]:
     if not 1 <= args.threads_per_worker <= MAX_THREADS:
         raise HpcFoulError(f'--threads-per-worker: {args.threads_per_worker} is outside the '
                            f'valid range [1, {MAX_THREADS}]')
+    if not 1 <= args.bags_per_task <= MAX_BAGS_PER_TASK:
+        raise HpcFoulError(f'--bags-per-task: {args.bags_per_task} is outside the valid range '
+                           f'[1, {MAX_BAGS_PER_TASK}]')
     _check_scheduler(args.scheduler)
     config = _config(args)
     Context(args)  # configuration errors here, once, before any worker starts
@@ -71,7 +75,7 @@ def cmd_fleet_replay(args: argparse.Namespace) -> dict[str, Any]:
     db = Path(args.db) if args.db else out / 'fleet.sqlite'
     run = run_fleet(jobs, out, db, config, workers=args.workers,
                     threads_per_worker=args.threads_per_worker, scheduler=args.scheduler,
-                    progress=not args.no_progress)
+                    progress=not args.no_progress, bags_per_task=args.bags_per_task)
     result = {'engines': run.engines, 'flights_parquet': str(out / 'flights.parquet'),
               'db': str(db), 'bags': {'replayed': run.replayed, 'skipped': run.skipped,
                                       'failed': run.failed},
@@ -159,6 +163,9 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
                    help='threads per LocalCluster worker (default 1)')
     p.add_argument('--scheduler', help='existing Dask scheduler, e.g. tcp://HOST:8786')
     p.add_argument('--db', help='fleet registry SQLite file (default OUT/fleet.sqlite)')
+    p.add_argument('--bags-per-task', type=int, default=4,
+                   help="consecutive bags of one engine per Dask task and registry "
+                        "transaction (default 4)")
     p.add_argument('--no-progress', action='store_true', help='no progress bar on stderr')
 
     p = sub.add_parser('fleet-status', parents=[common],

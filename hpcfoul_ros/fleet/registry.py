@@ -13,9 +13,9 @@ Tables (all keyed by the serial as text, bound as a parameter -- never part of S
   belongs to the serial, so an engine swap moves it with the engine.
 
 Journal mode WAL: readers (``hpcfoul fleet-status``) never block the writer and
-see the last committed batch. Each bag of an engine is recorded in one
-transaction (:meth:`Registry.record_bag`): its flights, the new state and the bag's
-``done`` mark together, so a kill -9 leaves either all of it or none.
+see the last committed batch. Each batch of an engine's bags (one Dask task) is
+recorded in one transaction (:meth:`Registry.record_batch`): the flights, the new state
+and the bags' ``done`` marks together, so a kill -9 leaves either all of it or none.
 ``synchronous=FULL``: a committed batch survives a crash of the machine too.
 """
 
@@ -308,36 +308,49 @@ class Registry:
 
     def record_bag(self, serial: str, bag: str, digest: str | None, result: dict[str, Any],
                    aircraft: str | None = None, bag_start_ns: int | None = None) -> None:
-        """Record one replayed bag of ``serial`` in one transaction.
+        """Record one replayed bag of ``serial`` in one transaction (:meth:`record_batch`)."""
+        self.record_batch(serial, [(bag, digest, result, aircraft, bag_start_ns)],
+                          result.get('state'), result.get('replay'), result.get('summary'))
 
-        ``result`` is a :func:`hpcfoul_ros.fleet.task.replay_bag_task` result. When it
-        succeeded: its flights, the new state and the bag's ``done`` mark; when it
-        failed: the bag's ``failed`` mark with the error (the state is unchanged).
+    def record_batch(self, serial: str, bags: list[tuple[str, str | None, dict[str, Any],
+                                                         str | None, int | None]],
+                     state: dict[str, Any] | None, replay: dict[str, Any] | None,
+                     summary: dict[str, Any] | None) -> None:
+        """Record consecutive replayed bags of ``serial`` and its new state in one transaction.
+
+        ``bags``: ``(path, digest, result, aircraft, bag_start_ns)`` in replay order, each
+        ``result`` a :func:`hpcfoul_ros.fleet.task.replay_bag_task` result. A bag that
+        succeeded adds its flights and its ``done`` mark; one that failed its ``failed``
+        mark with the error. ``state``/``replay``/``summary``: the engine after the last
+        bag that succeeded (None: none did; the state is unchanged).
         """
         now = time.time_ns()
         with self.transaction() as conn:
             self._ensure_engine(conn, serial)
-            if not result.get('ok'):
-                conn.execute('INSERT OR REPLACE INTO bags VALUES (?, ?, ?, ?, ?, 0, NULL, NULL, '
-                             '?, ?)', (serial, bag, digest, 'failed', result.get('error'),
-                                       result.get('seconds'), now))
-                return
-            rows = result['flights']
-            first_cycle = rows[0]['cycle'] if rows else int(result['summary']['cycles']) + 1
-            self._install(conn, serial, aircraft, first_cycle - 1, bag_start_ns)
-            current = conn.execute('SELECT aircraft FROM engines WHERE serial = ?',
-                                   (serial,)).fetchone()[0]
-            conn.executemany(
-                'INSERT INTO flights VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)',
-                [(serial, f['cycle'], f['dose_mg'], f['touchdown_ns'], f['eta_hpc'],
-                  f['delta_eta'], f.get('d_overall'), f.get('airport'), f.get('season'),
-                  current, bag) for f in rows])
-            self._write_state(conn, serial, result['state'], result['replay'],
-                              result['summary'])
-            s = result['summary']
-            conn.execute('INSERT OR REPLACE INTO bags VALUES (?, ?, ?, ?, NULL, ?, ?, ?, ?, ?)',
-                         (serial, bag, digest, 'done', len(rows), s.get('rejected_samples'),
-                          s.get('skipped_samples'), result.get('seconds'), now))
+            for bag, digest, result, aircraft, bag_start_ns in bags:
+                if not result.get('ok'):
+                    conn.execute('INSERT OR REPLACE INTO bags VALUES (?, ?, ?, ?, ?, 0, NULL, '
+                                 'NULL, ?, ?)', (serial, bag, digest, 'failed',
+                                                 result.get('error'), result.get('seconds'),
+                                                 now))
+                    continue
+                rows = result['flights']
+                s = result['summary']
+                first_cycle = rows[0]['cycle'] if rows else int(s['cycles']) + 1
+                self._install(conn, serial, aircraft, first_cycle - 1, bag_start_ns)
+                current = conn.execute('SELECT aircraft FROM engines WHERE serial = ?',
+                                       (serial,)).fetchone()[0]
+                conn.executemany(
+                    'INSERT INTO flights VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)',
+                    [(serial, f['cycle'], f['dose_mg'], f['touchdown_ns'], f['eta_hpc'],
+                      f['delta_eta'], f.get('d_overall'), f.get('airport'), f.get('season'),
+                      current, bag) for f in rows])
+                conn.execute('INSERT OR REPLACE INTO bags VALUES (?, ?, ?, ?, NULL, ?, ?, ?, ?, '
+                             '?)', (serial, bag, digest, 'done', len(rows),
+                                    s.get('rejected_samples'), s.get('skipped_samples'),
+                                    result.get('seconds'), now))
+            if state is not None and summary is not None:
+                self._write_state(conn, serial, state, replay, summary)
 
     def set_state(self, serial: str, state: dict[str, Any], summary: dict[str, Any]) -> None:
         """Replace the state of ``serial`` (e.g. after a wash), keeping its replay record."""

@@ -1,13 +1,13 @@
 """Fleet replay on Dask ``distributed``: engines in parallel, each engine's bags in order.
 
 DESIGN.md s.10. The client (this process) keeps one task in flight per engine: the
-engine's next bag, with the state its previous bag left. When a task finishes, its
-result is recorded in the registry in one transaction (flights, state, the bag's
-``done`` mark), the engine's state file ``DIR/engines/<key>.state.json`` is
+engine's next ``bags_per_task`` bags, with the state its previous bag left. When a task
+finishes, its result is recorded in the registry in one transaction (flights, state, the
+bags' ``done`` marks), the engine's state file ``DIR/engines/<key>.state.json`` is
 rewritten (:func:`hpcfoul_ros.core.streaming.state_store.save_state`, the format of
-``hpcfoul replay --state-file``) and the engine's next bag is submitted. So:
+``hpcfoul replay --state-file``) and the engine's next bags are submitted. So:
 
-* a kill -9 at any moment loses at most the bags in flight; a restart skips the bags
+* a kill -9 at any moment loses at most the tasks in flight; a restart skips the bags
   recorded ``done`` (same path and bag digest) and starts each engine from its
   registry state -- no flight is counted twice (and ``flights`` has primary key
   (serial, cycle));
@@ -52,7 +52,9 @@ class FleetRun:
     flights: int = 0
     rows: int = 0
     registry_seconds: float = 0.0
+    tasks: int = 0
     task_seconds: float = 0.0
+    task_cpu_seconds: float = 0.0
     worker_rss: dict[int, list[int]] = field(default_factory=dict)
     scheduler: str = ''
     workers: int = 0
@@ -114,7 +116,7 @@ def _pending(job: EngineJob, registry: Registry) -> tuple[list[BagEntry], int]:
 def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
               db: str | os.PathLike[str], config: dict[str, Any], *, workers: int = 2,
               threads_per_worker: int = 1, scheduler: str | None = None,
-              progress: bool = True, client: Any = None,
+              progress: bool = True, client: Any = None, bags_per_task: int = 4,
               on_bag: Callable[[str, BagEntry, dict], None] | None = None) -> FleetRun:
     """Replay every engine's pending bags; record them in the registry ``db``.
 
@@ -132,6 +134,10 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
         The Dask cluster (:func:`start_client`), unless ``client`` is given.
     progress : bool
         A tqdm bar of bags on stderr.
+    bags_per_task : int
+        Consecutive bags of one engine replayed by one Dask task and recorded in one
+        registry transaction (fewer round trips; a kill -9 redoes at most one task per
+        engine).
     on_bag : callable, optional
         ``on_bag(serial, bag, result)`` after each bag is recorded.
     """
@@ -170,7 +176,7 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
             run.workers = len(client.scheduler_info()['workers'])
         if total:
             _drive(client, queues, states, by_serial, config, out_dir, registry, run, bar,
-                   on_bag)
+                   bags_per_task, on_bag)
         bar.close()
         run.rows = write_flights_parquet(registry, list(by_serial), out_dir / 'flights.parquet')
         for job in jobs:
@@ -195,56 +201,61 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
 
 def _drive(client: Any, queues: dict[str, list[BagEntry]], states: dict[str, tuple],
            by_serial: dict[str, EngineJob], config: dict[str, Any], out_dir: Path,
-           registry: Registry, run: FleetRun, bar: Any,
+           registry: Registry, run: FleetRun, bar: Any, bags_per_task: int,
            on_bag: Callable[[str, BagEntry, dict], None] | None) -> None:
-    """One task in flight per engine; record each result, then submit the engine's next bag."""
+    """One task in flight per engine; record each result, then submit the engine's next bags."""
     from distributed import as_completed
 
     from ..core.streaming.state_store import save_state
-    from .task import replay_bag_task
+    from .task import replay_bags_task
 
     pending = as_completed()
-    owner: dict[str, tuple[str, BagEntry]] = {}
+    owner: dict[str, tuple[str, list[BagEntry]]] = {}
 
     def submit(serial: str) -> None:
         if not queues[serial]:
             return
-        bag = queues[serial].pop(0)
+        batch = queues[serial][:bags_per_task]
+        del queues[serial][:bags_per_task]
         state, replay = states[serial]
-        fut = client.submit(replay_bag_task, config, bag.path, bag.airport, state, replay,
-                            pure=False, key=f'fleet-bag-{by_serial[serial].key}-{bag.line}'
-                            f'-{time.time_ns()}')
-        owner[fut.key] = (serial, bag)
+        fut = client.submit(replay_bags_task, config, [(b.path, b.airport) for b in batch],
+                            state, replay, pure=False,
+                            key=f'fleet-{by_serial[serial].key}-{batch[0].line}-{time.time_ns()}')
+        owner[fut.key] = (serial, batch)
         pending.add(fut)
 
     for serial in queues:
         submit(serial)
     for fut in pending:
-        serial, bag = owner.pop(fut.key)
+        serial, batch = owner.pop(fut.key)
         try:
-            result = fut.result()
-        except Exception as err:  # noqa: BLE001 - a worker crash is this bag's failure
-            result = {'ok': False, 'error': f'{type(err).__name__}: {err}'}
+            out = fut.result()
+        except Exception as err:  # noqa: BLE001 - a worker crash fails this task's bags
+            error = {'ok': False, 'error': f'{type(err).__name__}: {err}'}
+            out = {'bags': [dict(error) for _ in batch], 'state': None}
         fut.release()
         t0 = time.perf_counter()
-        digest = None
-        if result.get('ok'):
-            digest = (result.get('replay') or {}).get('digest')
-        registry.record_bag(serial, bag.path, digest, result, bag.aircraft, bag.start_ns)
-        if result.get('ok'):
-            states[serial] = (result['state'], result['replay'])
-            save_state(_state_path(out_dir, by_serial[serial]), serial, result['state'],
-                       result['replay'])
-            run.replayed += 1
-            run.flights += len(result['flights'])
-        else:
-            run.failed += 1
+        items = [(b.path, (r.get('replay') or {}).get('digest') if r.get('ok') else None, r,
+                  b.aircraft, b.start_ns) for b, r in zip(batch, out['bags'])]
+        registry.record_batch(serial, items, out.get('state'), out.get('replay'),
+                              out.get('summary'))
+        if out.get('state') is not None:
+            states[serial] = (out['state'], out['replay'])
+            save_state(_state_path(out_dir, by_serial[serial]), serial, out['state'],
+                       out['replay'])
         run.registry_seconds += time.perf_counter() - t0
-        run.task_seconds += float(result.get('seconds') or 0.0)
-        if result.get('pid'):
-            run.worker_rss.setdefault(int(result['pid']), []).append(
-                int(result.get('rss_bytes') or 0))
-        if on_bag is not None:
-            on_bag(serial, bag, result)
-        bar.update(1)
+        run.tasks += 1
+        run.task_seconds += float(out.get('seconds') or 0.0)
+        run.task_cpu_seconds += float(out.get('cpu_seconds') or 0.0)
+        if out.get('pid'):
+            run.worker_rss.setdefault(int(out['pid']), []).append(int(out.get('rss_bytes') or 0))
+        for b, r in zip(batch, out['bags']):
+            if r.get('ok'):
+                run.replayed += 1
+                run.flights += len(r['flights'])
+            else:
+                run.failed += 1
+            if on_bag is not None:
+                on_bag(serial, b, r)
+        bar.update(len(batch))
         submit(serial)

@@ -20,7 +20,7 @@ from typing import Any
 
 from ..core.errors import HpcFoulError
 
-__all__ = ['CONFIG_KEYS', 'replay_bag_task', 'warm_up', 'worker_context']
+__all__ = ['CONFIG_KEYS', 'replay_bag_task', 'replay_bags_task', 'warm_up', 'worker_context']
 
 #: The ``hpcfoul`` common options a worker needs to rebuild the model configuration.
 CONFIG_KEYS = ('engine', 'environments', 'flight_profile', 'engine_deck', 'profile',
@@ -47,7 +47,7 @@ def warm_up(config: dict[str, Any]) -> int:
 
     ``client.run(warm_up, config)`` before a timed run keeps start-up out of the clock.
     """
-    from .. import bag_io, cli_bags  # noqa: F401 - imported for their start-up cost
+    from .. import bag, cli_bags  # noqa: F401 - imported for their start-up cost
 
     worker_context(config)
     return os.getpid()
@@ -89,7 +89,8 @@ def replay_bag_task(config: dict[str, Any], bag: str, airport: str | None,
         [mg], ``touchdown_ns`` [ns], ``eta_hpc`` [-], ``delta_eta`` [-], ``d_overall``
         [-], ``airport``, ``season``), ``summary`` (``cycles``, ``eta_hpc``,
         ``delta_eta``, ``d_overall``, ``rejected_samples``, ``gaps``, ``samples``,
-        ``skipped_samples``, ``flights_to_wash``), ``seconds`` [s], ``rss_bytes``,
+        ``skipped_samples``, ``flights_to_wash``), ``seconds`` [s], ``cpu_seconds``
+        [s] (this process), ``rss_bytes``,
         ``pid``; when false: ``error``.
     """
     from ..bag import DEFAULT_TOPIC_MAP
@@ -97,6 +98,7 @@ def replay_bag_task(config: dict[str, Any], bag: str, airport: str | None,
     from ..core.streaming.tracker import TrackerConfig
 
     t0 = time.perf_counter()
+    c0 = time.process_time()
     flights: list[dict[str, Any]] = []
 
     def on_touchdown(trk: Any, record: dict) -> None:
@@ -127,5 +129,31 @@ def replay_bag_task(config: dict[str, Any], bag: str, airport: str | None,
                'flights': flights, 'summary': summary}
     except HpcFoulError as err:
         out = {'ok': False, 'error': str(err)}
-    out.update(seconds=time.perf_counter() - t0, rss_bytes=_rss_bytes(), pid=os.getpid())
+    out.update(seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0,
+               rss_bytes=_rss_bytes(), pid=os.getpid())
     return out
+
+
+def replay_bags_task(config: dict[str, Any], bags: list[tuple[str, str | None]],
+                     state: dict[str, Any] | None, replay: dict[str, Any] | None,
+                     ) -> dict[str, Any]:
+    """:func:`replay_bag_task` for consecutive bags of one engine, in order.
+
+    A bag that fails leaves the state as it was for the next one. Returns ``bags`` (one
+    result per bag, without its ``state``), ``state``/``replay``/``summary`` after the
+    last bag that succeeded (None if none did), ``seconds``, ``cpu_seconds``,
+    ``rss_bytes``, ``pid``.
+    """
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    results = []
+    summary = None
+    for path, airport in bags:
+        res = replay_bag_task(config, path, airport, state, replay)
+        if res['ok']:
+            state, replay, summary = res.pop('state'), res['replay'], res['summary']
+        results.append(res)
+    return {'bags': results, 'state': state if summary is not None else None,
+            'replay': replay if summary is not None else None, 'summary': summary,
+            'seconds': time.perf_counter() - t0, 'cpu_seconds': time.process_time() - c0,
+            'rss_bytes': _rss_bytes(), 'pid': os.getpid()}

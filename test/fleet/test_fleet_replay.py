@@ -26,7 +26,9 @@ def _fleet(tmp_path: Path, client, rows: list[dict], **kw):
     return run, out
 
 
-def test_consistency_fleet_replay_vs_sequential_replay_per_engine(tmp_path, client, archive):
+@pytest.mark.parametrize('bags_per_task', [1, 2])
+def test_consistency_fleet_replay_vs_sequential_replay_per_engine(tmp_path, client, archive,
+                                                                  bags_per_task):
     # Manifest order is deliberately not time order: the fleet sorts each engine's bags.
     rows = [{'engine_serial': 'E1', 'bag': str(archive['rak2'])},
             {'engine_serial': 'E1', 'bag': str(archive['rak0'])},
@@ -34,8 +36,9 @@ def test_consistency_fleet_replay_vs_sequential_replay_per_engine(tmp_path, clie
             {'engine_serial': 'E1', 'bag': str(archive['rak1'])},
             {'engine_serial': 'E2', 'bag': str(archive['pek0']), 'airport': 'PEK'},
             {'engine_serial': 'E3', 'bag': str(archive['lpa0'])}]
-    run, out = _fleet(tmp_path, client, rows)
+    run, out = _fleet(tmp_path, client, rows, bags_per_task=bags_per_task)
     assert (run.replayed, run.failed, run.skipped) == (6, 0, 0)
+    assert run.tasks == {1: 6, 2: 4}[bags_per_task]  # E1 3 bags, E2 2, E3 1
     import pandas as pd
 
     table = pd.read_parquet(out / 'flights.parquet')
