@@ -24,10 +24,11 @@ from typing import Any
 import numpy as np
 
 from ..core.chain.kernel import ChainKernel
-from ..core.errors import check_range
+from ..core.errors import HpcFoulError, check_range
 from .engine_model import HpcFoulingPrognosticsModel
 
 __all__ = ['DEFAULT_DOSE_SCATTER_SD', 'DEFAULT_MAX_FLIGHTS', 'ScatteredLoading', 'dose_factors',
+           'fleet_forecast',
            'forecast_cycles', 'progpy_forecast', 'quantiles']
 
 # Flight-to-flight lognormal dose factor, sd of its log [-]. Assumption with a basis:
@@ -60,8 +61,8 @@ def forecast_cycles(kernel: ChainKernel, states: np.ndarray, future_dose_kg: flo
         The in-place Layers 2-4 kernel.
     states : numpy.ndarray
         Shape (R, 9): per-blade stator (4), rotor (4) masses [kg] and log_exposure [-].
-    future_dose_kg : float
-        Nominal dose of every future flight [kg].
+    future_dose_kg : float or numpy.ndarray
+        Nominal dose of every future flight [kg], one for all rows or one per row (R,).
     threshold_delta_eta : float
         Loss at which a wash is due [-].
     walk_sd, scatter_sd : float
@@ -76,7 +77,9 @@ def forecast_cycles(kernel: ChainKernel, states: np.ndarray, future_dose_kg: flo
     numpy.ndarray
         (R,) flights from now (0 if already at the threshold; ``inf`` if never).
     """
-    dose = check_range('future_dose_kg', future_dose_kg, 0.0)
+    dose = np.broadcast_to(np.asarray(future_dose_kg, float), (np.shape(states)[0],))
+    if not np.all(np.isfinite(dose) & (dose >= 0.0)):
+        raise HpcFoulError('future_dose_kg: outside the valid range [0, inf) (finite)')
     thr = check_range('threshold_delta_eta', threshold_delta_eta, 0.0, 1.0,
                       low_inclusive=False)
     walk = check_range('walk_sd', walk_sd, 0.0, 1.0)
@@ -85,29 +88,29 @@ def forecast_cycles(kernel: ChainKernel, states: np.ndarray, future_dose_kg: flo
     out = np.full(states.shape[0], math.inf)
     for lo in range(0, states.shape[0], _BLOCK):
         block = states[lo:lo + _BLOCK]
-        out[lo:lo + block.shape[0]] = _forecast_block(kernel, block, dose, thr, walk, scat,
-                                                      rng, int(max_flights))
+        out[lo:lo + block.shape[0]] = _forecast_block(kernel, block, dose[lo:lo + _BLOCK], thr,
+                                                      walk, scat, rng, int(max_flights))
     return out
 
 
-def _forecast_block(kernel: ChainKernel, states: np.ndarray, dose: float, thr: float,
+def _forecast_block(kernel: ChainKernel, states: np.ndarray, dose: np.ndarray, thr: float,
                     walk: float, scat: float, rng: np.random.Generator, max_flights: int,
                     ) -> np.ndarray:
     n = states.shape[0]
     s = np.ascontiguousarray(states[:, :4].T)
     r = np.ascontiguousarray(states[:, 4:8].T)
     le = states[:, 8].copy()
+    dose = np.array(dose, float)
     idx = np.arange(n)
     out = np.full(n, math.inf)
     eta = np.empty(n)
-    limit = kernel.eta_clean - thr  # crossed when eta_hpc <= eta_clean - thr
-    kernel.performance(s, r, eta)
-    done = eta <= limit
+    de = np.empty(n)
+    kernel.performance(s, r, eta, delta_eta=de)
+    done = de <= -thr
     out[done] = 0.0
-    keep = ~done
-    s, r, le, idx, eta = s[:, keep], r[:, keep], le[keep], idx[keep], eta[keep]
-    if dose == 0.0:
-        return out
+    keep = ~done & (dose > 0.0)  # a zero future dose never reaches the threshold
+    s, r = np.ascontiguousarray(s[:, keep]), np.ascontiguousarray(r[:, keep])
+    le, idx, eta, de, dose = le[keep], idx[keep], eta[keep], de[keep], dose[keep]
     for k in range(1, max_flights + 1):
         if idx.size == 0:
             break
@@ -116,14 +119,32 @@ def _forecast_block(kernel: ChainKernel, states: np.ndarray, dose: float, thr: f
         kernel.step(s, r, d)
         if walk:
             le += walk * rng.standard_normal(m)
-        kernel.performance(s, r, eta)
-        hit = eta <= limit
+        kernel.performance(s, r, eta, delta_eta=de)
+        hit = de <= -thr
         if hit.any():
             out[idx[hit]] = float(k)
             keep = ~hit
             s, r = np.ascontiguousarray(s[:, keep]), np.ascontiguousarray(r[:, keep])
-            le, idx, eta = le[keep], idx[keep], eta[keep]
+            le, idx, eta, de, dose = le[keep], idx[keep], eta[keep], de[keep], dose[keep]
     return out
+
+
+def fleet_forecast(kernel: ChainKernel, states: np.ndarray, future_dose_kg: np.ndarray,
+                   threshold_delta_eta: float, walk_sd: float, scatter_sd: float,
+                   rng: np.random.Generator, max_flights: int = DEFAULT_MAX_FLIGHTS,
+                   ) -> np.ndarray:
+    """P5/P50/P95 flights to the threshold for each engine of a fleet.
+
+    ``states`` has shape (E, S, 9): S posterior samples per engine; ``future_dose_kg``
+    (E,) each engine's nominal future dose [kg]. All E*S rows advance together on the
+    kernel. Returns (E, 3).
+    """
+    states = np.asarray(states, float)
+    n_eng, n_smp, _ = states.shape
+    dose = np.repeat(np.broadcast_to(np.asarray(future_dose_kg, float), (n_eng,)), n_smp)
+    cyc = forecast_cycles(kernel, states.reshape(n_eng * n_smp, -1), dose, threshold_delta_eta,
+                          walk_sd, scatter_sd, rng, max_flights).reshape(n_eng, n_smp)
+    return np.quantile(cyc, [0.05, 0.5, 0.95], axis=1, method='inverted_cdf').T
 
 
 def quantiles(cycles: np.ndarray, q: tuple[float, ...] = (0.05, 0.5, 0.95)) -> list[float]:
