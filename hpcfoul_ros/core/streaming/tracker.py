@@ -31,6 +31,7 @@ after the touchdown sample (taxi-in) belongs to the next cycle; no dose is dropp
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -525,6 +526,29 @@ class EngineTracker:
             self.airport_topic = value
             self._held_key = None
         return None
+
+    def submit_chunk(self, chunk: Any, start: int = 0) -> Iterator[tuple[int, FlightResult]]:
+        """Feed ``chunk[start:]``; yield ``(index, FlightResult)`` at each touchdown.
+
+        A :class:`~hpcfoul_ros.core.streaming.columnar.SampleColumns` chunk takes the
+        columnar path (:func:`~hpcfoul_ros.core.streaming.columnar.submit_chunk`: whole
+        arrays, same rules and numbers as :meth:`submit`); any other chunk with
+        ``topics``, ``stamps_ns`` and ``values`` is submitted sample by sample. When a
+        touchdown at ``index`` is yielded, ``chunk[start:index + 1]`` has been applied.
+        """
+        from .columnar import SampleColumns, submit_chunk
+
+        if isinstance(chunk, SampleColumns):
+            yield from submit_chunk(self, chunk, start)
+            return
+        topics, stamps, values = chunk.topics, chunk.stamps_ns, chunk.values
+        for i in range(start, len(stamps)):
+            value = values[i]
+            item = getattr(value, 'item', None)
+            result = self.submit(str(topics[i]), int(stamps[i]),
+                                 item() if callable(item) else value)
+            if result is not None:
+                yield i, result
 
     def _phase_sample(self, stamp_ns: int, phase: str) -> FlightResult | None:
         previous = self.phase

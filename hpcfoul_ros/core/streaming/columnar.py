@@ -1,0 +1,386 @@
+"""Columnar replay: a chunk of recorded samples applied to an engine tracker at once.
+
+A bag chunk decoded into numpy columns (:class:`SampleColumns`: log times, topic codes,
+numbers, strings) goes through :func:`submit_chunk`, which leaves the
+:class:`~hpcfoul_ros.core.streaming.tracker.EngineTracker` in exactly the state that
+submitting the same samples one by one (:meth:`EngineTracker.submit`) would, by the same
+rules, evaluated on whole arrays:
+
+* rejection: a number outside ``INPUT_LIMITS`` (NaN included), a phase or airport that
+  is not known, a time before the last accepted sample -- counted, the reason of the
+  latest one kept (its text comes from :meth:`EngineTracker.submit` itself);
+* held signals: each accepted sample closes the interval since the previous accepted
+  one, integrated on the values held at its start (forward fill of every topic);
+* gap rule: an interval longer than ``max_sample_gap_s`` is counted, not integrated;
+* season: of the UTC date of the previous accepted sample (``auto``), or fixed;
+* touchdown: the first ground phase after an airborne stint of at least
+  ``min_airborne_s`` (the phase changes are few; they are walked in order);
+* dose: the one vectorised Eq. (dose) over all the chunk's intervals
+  (:class:`~hpcfoul_ros.core.streaming.held_dose.HeldDoseIntegrator`), increments added
+  in stream order, so the numbers equal the per-sample path's.
+
+It is lazy in the sense the replay driver needs: when it yields a touchdown at chunk
+index ``i``, exactly the samples up to and including ``i`` have been applied, so a
+checkpoint then saves the state and the replay position of that flight. Anything the
+vectorised rules do not cover (time not ordered within the chunk, log times beyond the
+int64 range) is handed to the per-sample path unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..chain.environment import SEASONS, season_from_stamp_ns
+from ..chain.flight_profile import AIRBORNE_PHASES, PHASES
+from ..drivers.model import FlightResult
+from .held_dose import PHASE_INDEX, accumulate_mg, add_phase_doses
+
+__all__ = ['TOPIC_CODES', 'SampleColumns', 'submit_chunk']
+
+#: Logical topic -> code in :attr:`SampleColumns.topic_code` (the order of ``TOPICS``).
+TOPIC_CODES: dict[str, int] = {'flight_phase': 0, 'altitude': 1, 'n1': 2, 'mach': 3,
+                               'airport': 4}
+_NAMES = tuple(TOPIC_CODES)
+_PHASE, _ALT, _N1, _MACH, _AIRPORT = range(5)
+_NS_PER_DAY = 86_400 * 10**9
+_INT64_MAX = 2**63 - 1
+_AIRBORNE = np.array([p in AIRBORNE_PHASES for p in PHASES])
+
+
+def _limits() -> tuple[np.ndarray, np.ndarray]:
+    from .tracker import INPUT_LIMITS
+
+    low = np.full(8, np.inf)
+    high = np.full(8, -np.inf)
+    for c, name in ((_ALT, 'altitude'), (_N1, 'n1'), (_MACH, 'mach')):
+        low[c], high[c] = INPUT_LIMITS[name]
+    return low, high
+
+
+#: Valid range of the numeric topics by topic code (empty for the others).
+_LOW, _HIGH = _limits()
+
+
+@dataclass
+class SampleColumns:
+    """A run of samples as columns, in log-time order (the chunk form of a replay source).
+
+    Attributes
+    ----------
+    stamps_ns : numpy.ndarray
+        Log times [ns] (int64, or uint64 from a bag), non-decreasing.
+    topic_code : numpy.ndarray
+        :data:`TOPIC_CODES` value of each sample (int8).
+    number : numpy.ndarray
+        Value of numeric samples: altitude [m above the airport], N1 [% of reference],
+        Mach [-] (float64; NaN for string samples).
+    text_index : numpy.ndarray
+        For string samples (flight_phase, airport) the index of the value in ``text``
+        (int32; -1 for numeric samples).
+    text : list of str
+        The distinct strings of the chunk.
+    """
+
+    stamps_ns: np.ndarray
+    topic_code: np.ndarray
+    number: np.ndarray
+    text_index: np.ndarray
+    text: list[str] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return int(self.stamps_ns.size)
+
+    @property
+    def topics(self) -> list[str]:
+        """Logical topic name of each sample (the replay driver's chunk protocol)."""
+        return [_NAMES[c] for c in self.topic_code.tolist()]
+
+    @property
+    def values(self) -> list[Any]:
+        """Python value of each sample (str or float), as the per-sample path takes it."""
+        text = self.text
+        return [text[t] if t >= 0 else v
+                for v, t in zip(self.number.tolist(), self.text_index.tolist())]
+
+    def sample(self, i: int) -> tuple[str, int, Any]:
+        """Sample ``i`` as ``(topic, stamp_ns, value)``."""
+        t = int(self.text_index[i])
+        value = self.text[t] if t >= 0 else float(self.number[i])
+        return _NAMES[int(self.topic_code[i])], int(self.stamps_ns[i]), value
+
+    @classmethod
+    def from_samples(cls, samples: Sequence[tuple[str, int, Any]], *,
+                     unsigned: bool = False) -> SampleColumns:
+        """Columns of ``(topic, stamp_ns, value)`` samples (logical topics, str or float).
+
+        ``unsigned``: keep the stamps as uint64 (bag log times), else int64.
+        """
+        text: list[str] = []
+        where: dict[str, int] = {}
+        n = len(samples)
+        stamps = np.empty(n, dtype=np.uint64 if unsigned else np.int64)
+        codes = np.empty(n, dtype=np.int8)
+        number = np.full(n, np.nan)
+        tix = np.full(n, -1, dtype=np.int32)
+        for i, (topic, stamp, value) in enumerate(samples):
+            stamps[i] = stamp
+            codes[i] = TOPIC_CODES[topic]
+            if isinstance(value, str):
+                k = where.get(value)
+                if k is None:
+                    k = where[value] = len(text)
+                    text.append(value)
+                tix[i] = k
+            else:
+                number[i] = value
+        return cls(stamps, codes, number, tix, text)
+
+
+def _last_index(mask: np.ndarray) -> np.ndarray:
+    """For each k, the last index j <= k with ``mask[j]`` (-1 if none)."""
+    pos = np.where(mask, np.arange(mask.size), -1)
+    return np.maximum.accumulate(pos) if mask.size else pos
+
+
+def _shifted(values: np.ndarray, first: int) -> np.ndarray:
+    """``values`` moved one place later, ``first`` in front (state before each sample)."""
+    out = np.empty(values.size, dtype=values.dtype)
+    if values.size:
+        out[0] = first
+        out[1:] = values[:-1]
+    return out
+
+
+def _gather(values: np.ndarray, index: np.ndarray, initial: float) -> np.ndarray:
+    """``values[index]`` where ``index >= 0``, else ``initial``."""
+    out = np.full(index.size, initial, dtype=values.dtype)
+    ok = index >= 0
+    out[ok] = values[index[ok]]
+    return out
+
+
+def _per_sample(tracker: Any, chunk: SampleColumns, start: int,
+                ) -> Iterator[tuple[int, FlightResult]]:
+    submit = tracker.submit
+    for i in range(start, len(chunk)):
+        result = submit(*chunk.sample(i))
+        if result is not None:
+            yield i, result
+
+
+def _explain(tracker: Any, sample: tuple[str, int, Any], last_ns: int | None) -> str:
+    """The tracker's own rejection reason for ``sample`` with ``last_ns`` as last time."""
+    keep = (tracker.last_stamp_ns, tracker.rejected_samples, tracker.last_rejection)
+    tracker.last_stamp_ns = last_ns
+    try:
+        accepted = tracker.submit(*sample) is not None or \
+            tracker.rejected_samples == keep[1]
+        reason = tracker.last_rejection
+    finally:
+        tracker.last_stamp_ns, tracker.rejected_samples, tracker.last_rejection = keep
+    if accepted:  # the vectorised rule and submit() disagree: a bug, never a silent one
+        raise AssertionError(f'columnar replay rejected a sample submit() accepts: {sample!r}')
+    return reason
+
+
+def submit_chunk(tracker: Any, chunk: SampleColumns, start: int = 0,
+                 ) -> Iterator[tuple[int, FlightResult]]:
+    """Apply ``chunk[start:]`` to ``tracker``; yield ``(index, FlightResult)`` per touchdown.
+
+    Parameters
+    ----------
+    tracker : EngineTracker
+        Updated in place, exactly as by :meth:`EngineTracker.submit` of each sample.
+    chunk : SampleColumns
+        Samples in log-time order.
+    start : int
+        First sample to apply (those before were skipped by the replay cursor).
+
+    Yields
+    ------
+    tuple
+        Index in ``chunk`` of a touchdown sample and its
+        :class:`~hpcfoul_ros.core.drivers.model.FlightResult`; when it is yielded, the
+        samples ``chunk[start:index + 1]`` have been applied and no later one.
+    """
+    stamps = chunk.stamps_ns[start:]
+    m_all = stamps.size
+    if m_all == 0:
+        return
+    if stamps.dtype == np.uint64:
+        if int(stamps.max()) > _INT64_MAX:
+            yield from _per_sample(tracker, chunk, start)
+            return
+        stamps = stamps.astype(np.int64)
+    if m_all > 1 and bool((stamps[1:] < stamps[:-1]).any()) or int(stamps[0]) < 0:
+        yield from _per_sample(tracker, chunk, start)
+        return
+    tracker.flush()
+    code = chunk.topic_code[start:]
+    number = chunk.number[start:]
+    tix = chunk.text_index[start:]
+    layer1 = tracker.layer1
+    text = chunk.text
+    # per distinct string: phase index / airport index (-1: not one); last entry: none
+    phase_of = np.array([PHASE_INDEX.get(t, -1) for t in text] + [-1], dtype=np.intp)
+    airport_of = np.array([layer1.airport_index.get(t, -1) for t in text] + [-1],
+                          dtype=np.intp)
+    # --- validation (what submit() checks, on whole columns)
+    is_text = tix >= 0
+    with np.errstate(invalid='ignore'):
+        ok = (number >= _LOW[code]) & (number <= _HIGH[code])  # False for NaN and strings
+    if is_text.any():
+        string_ok = np.where(code == _PHASE, phase_of[tix] >= 0, airport_of[tix] >= 0)
+        ok = np.where(is_text, string_ok & ((code == _PHASE) | (code == _AIRPORT)), ok)
+    last0 = tracker.last_stamp_ns
+    if last0 is not None and int(stamps[0]) < last0:
+        ok &= stamps >= last0
+    if ok.all():
+        rejected_at = np.empty(0, dtype=np.intp)
+        acc = None
+        S, C, num, T = stamps, code, number, tix
+    else:
+        rejected_at = np.flatnonzero(~ok)
+        acc = np.flatnonzero(ok)
+        S, C, num, T = stamps[acc], code[acc], number[acc], tix[acc]
+    m = S.size
+    # --- held values (forward fill of each topic: index of its last sample so far)
+    ar = np.arange(m)
+    after = {c: np.maximum.accumulate(np.where(C == c, ar, -1)) if m else ar
+             for c in (_PHASE, _ALT, _N1, _MACH, _AIRPORT)}
+    ph0 = -1 if tracker.phase is None else PHASE_INDEX[tracker.phase]
+    ap_topic0 = -1 if tracker.airport_topic is None else \
+        layer1.airport_index[tracker.airport_topic]
+    ph_code = phase_of[T]            # -1 for non-phase samples (T == -1 -> last entry)
+    ph_code = np.where(C == _PHASE, ph_code, -1)
+    ap_code = np.where(C == _AIRPORT, airport_of[T], -1)
+    prior = {_ALT: tracker.altitude_m, _N1: tracker.n1_pct, _MACH: tracker.mach}
+    # --- season after each accepted sample (the tracker's auto season, cached per day)
+    fixed = tracker.config.season != 'auto'
+    day0, season0 = tracker._season_day, tracker._season_auto
+    day = S // _NS_PER_DAY
+    starts = np.empty(m, dtype=bool)
+    if m:
+        starts[0] = day0 is None or int(day[0]) != day0
+        np.not_equal(day[1:], day[:-1], out=starts[1:])
+    start_at = np.flatnonzero(starts)
+    s_idx = np.full(start_at.size + 1, -1 if season0 is None else SEASONS.index(season0),
+                    dtype=np.intp)
+    for q, j in enumerate(start_at.tolist()):
+        s_idx[q] = SEASONS.index(season_from_stamp_ns(int(S[j])))
+    run = np.cumsum(starts) - 1  # index into start_at of each sample's run (-1: before)
+    season_after = s_idx[run]
+    # --- intervals: those that close with dt > 0 are the only ones that matter
+    prev = np.empty(m, dtype=np.int64)
+    if m:
+        prev[0] = S[0] if last0 is None else last0
+        prev[1:] = S[:-1]
+    dt_ns = S - prev
+    has = np.flatnonzero(dt_ns > 0)
+    dt_s = dt_ns[has] * 1e-9
+    gap = dt_s > tracker.config.max_sample_gap_s
+    gap_pos = has[gap]
+    k = has[~gap]
+    dt_k = dt_s[~gap]
+    kb = k - 1  # the sample before the interval's end: its held values
+
+    def held_at(c: int, values: np.ndarray, initial: float) -> np.ndarray:
+        idx = np.where(kb >= 0, after[c][kb], -1)
+        ext = np.append(values.astype(float), initial)
+        return ext[idx]
+
+    nan = np.nan
+    h_phase = np.append(ph_code, ph0)[np.where(kb >= 0, after[_PHASE][kb], -1)]
+    h_alt = held_at(_ALT, num, nan if prior[_ALT] is None else prior[_ALT])
+    h_n1 = held_at(_N1, num, nan if prior[_N1] is None else prior[_N1])
+    h_mach = held_at(_MACH, num, nan if prior[_MACH] is None else prior[_MACH])
+    h_ap_topic = np.append(ap_code, ap_topic0)[np.where(kb >= 0, after[_AIRPORT][kb], -1)]
+    h_ap = np.where(h_ap_topic >= 0, h_ap_topic, layer1.airport_index[tracker.config.airport])
+    if fixed:
+        h_season = np.full(k.size, SEASONS.index(tracker.config.season), dtype=np.intp)
+    else:
+        auto0 = -1 if season0 is None else SEASONS.index(season0)
+        h_season = np.append(season_after, auto0)[kb]
+    live = (h_phase >= 0) & ~np.isnan(h_alt) & ~np.isnan(h_n1) & (h_season >= 0)
+    if not live.all():
+        k, h_ap, h_season, h_phase = k[live], h_ap[live], h_season[live], h_phase[live]
+        h_alt, h_mach, h_n1, dt_k = h_alt[live], h_mach[live], h_n1[live], dt_k[live]
+    kpos = k
+    inc = layer1.interval_doses_mg(h_ap, h_season, h_phase, h_alt, h_mach, h_n1, dt_k)
+    inc_phase = h_phase
+    # held phase before each phase sample (for the change/touchdown walk)
+    jp = np.flatnonzero(C == _PHASE)
+    pv = ph_code[jp]
+    pv_before = np.empty(jp.size, dtype=np.intp)
+    if jp.size:
+        pv_before[0] = ph0
+        pv_before[1:] = pv[:-1]
+    changed = pv != pv_before
+    held_phase_at = dict(zip(jp[changed].tolist(), pv_before[changed].tolist()))
+    # --- touchdowns: walk the phase changes in order
+    since = tracker.airborne_since_ns
+    min_air = tracker.config.min_airborne_s
+    touchdowns: list[int] = []
+    for j, p in held_phase_at.items():
+        v = int(ph_code[j])
+        if _AIRBORNE[v]:
+            if since is None:
+                since = int(S[j])
+            continue
+        s0, since = since, None
+        if s0 is None or p < 0 or not _AIRBORNE[p]:
+            continue
+        if (int(S[j]) - s0) * 1e-9 < min_air:
+            continue
+        touchdowns.append(j)
+    since_final = since
+
+    # --- apply up to each touchdown, then the rest
+    done_acc, done_inc, done_gap, done_rej = 0, 0, 0, 0
+
+    def advance(upto: int, airborne_since: int | None, final: bool = False) -> None:
+        """Apply accepted samples [done_acc, upto] and every sample before (all if final)."""
+        nonlocal done_acc, done_inc, done_gap, done_rej
+        orig_end = m_all if final else (upto if acc is None else int(acc[upto])) + 1
+        k_end = int(np.searchsorted(kpos, upto, side='right'))
+        seg = slice(done_inc, k_end)
+        tracker._flight_dose_mg = accumulate_mg(tracker._flight_dose_mg, inc[seg])
+        add_phase_doses(tracker._phase_dose_mg, inc_phase[seg], inc[seg])
+        g_end = int(np.searchsorted(gap_pos, upto, side='right'))
+        tracker.gaps += g_end - done_gap
+        r_end = int(np.searchsorted(rejected_at, orig_end))
+        if r_end > done_rej:
+            r = int(rejected_at[r_end - 1])
+            k_before = int(np.searchsorted(acc, r)) - 1  # acc is set: there are rejections
+            last_ns = int(S[k_before]) if k_before >= 0 else last0
+            tracker.last_rejection = _explain(tracker, chunk.sample(start + r), last_ns)
+            tracker.rejected_samples += r_end - done_rej
+        if upto >= done_acc:
+            tracker.samples += upto + 1 - done_acc
+            j = upto
+            k = int(after[_PHASE][j])
+            if k >= 0:
+                tracker.phase = PHASES[int(ph_code[k])]
+            for c, attr in ((_ALT, 'altitude_m'), (_N1, 'n1_pct'), (_MACH, 'mach')):
+                k = int(after[c][j])
+                if k >= 0:
+                    setattr(tracker, attr, float(num[k]))
+            k = int(after[_AIRPORT][j])
+            if k >= 0:
+                tracker.airport_topic = layer1.airports[int(ap_code[k])]
+            tracker.last_stamp_ns = int(S[j])
+            tracker._season_day = int(S[j]) // _NS_PER_DAY
+            tracker._season_auto = SEASONS[int(season_after[j])]
+            tracker.airborne_since_ns = airborne_since
+            tracker._held_key = None
+        done_acc, done_inc, done_gap, done_rej = max(done_acc, upto + 1), k_end, g_end, r_end
+
+    for j in touchdowns:
+        advance(j, None)
+        result = tracker._touchdown(int(S[j]))
+        yield start + (j if acc is None else int(acc[j])), result
+    advance(m - 1, since_final, final=True)
