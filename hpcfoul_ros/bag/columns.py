@@ -130,28 +130,41 @@ def _rows(b: np.ndarray, at: np.ndarray, width: int) -> np.ndarray:
     return windows[at]
 
 
-def _field(rows: np.ndarray, start: int, dtype: str) -> np.ndarray:
-    """Little-endian field of each row at byte ``start`` (its width from ``dtype``)."""
-    width = np.dtype(dtype).itemsize
-    return np.ascontiguousarray(rows[:, start:start + width]).view(dtype).ravel()
+#: A message record's fields at their byte offsets (after the 9-byte record header:
+#: channel id, sequence, log time, publish time; then the CDR payload: encapsulation,
+#: options, and the Float64/Float32 value or the String length).
+_RECORD = np.dtype({
+    'names': ['op', 'length', 'channel', 'log_time', 'enc0', 'enc1', 'f64', 'f32', 'u32'],
+    'formats': ['u1', '<u8', '<u2', '<u8', 'u1', 'u1', '<f8', '<f4', '<u4'],
+    'offsets': [0, 1, 9, 15, 31, 32, 35, 35, 35],
+    'itemsize': _ROW})
+_HEAD = np.dtype({'names': ['op', 'length'], 'formats': ['u1', '<u8'], 'offsets': [0, 1],
+                  'itemsize': 9})
 
 
-def _verified(buf: bytes, b: np.ndarray, offsets: np.ndarray | None,
+def _records(rows: np.ndarray, dtype: np.dtype = _RECORD) -> np.ndarray:
+    """The rows viewed as records (fields are strided views, nothing copied)."""
+    return rows.view(dtype).ravel()
+
+
+def _verified(buf: bytes, b: np.ndarray, offsets: np.ndarray | None, width: int = _ROW,
               ) -> tuple[np.ndarray, np.ndarray] | None:
-    """(offsets, their record rows) if the offsets are all the message records of ``buf``
-    and tile it exactly (schema/channel records allowed between them), else None."""
+    """(offsets, their ``width``-byte record rows) if the offsets are all the message
+    records of ``buf`` and tile it exactly (schema/channel records allowed between
+    them), else None. ``b``: the bytes as an array, padded when ``width`` > 9."""
     n = len(buf)
     if offsets is None:
         return None
     if offsets.size == 0:
-        return (offsets, np.zeros((0, _ROW), dtype=np.uint8)) \
+        return (offsets, np.zeros((0, width), dtype=np.uint8)) \
             if _definitions_only(buf, 0, n) else None
     if offsets[0] < 0 or offsets[-1] + 9 + _MIN_MESSAGE > n:
         return None
-    rows = _rows(b, offsets, _ROW)
-    if not (rows[:, 0] == _OP_MESSAGE).all():
+    rows = _rows(b, offsets, width)
+    head = _records(rows[:, :9].copy() if width != 9 else rows, _HEAD)
+    if not (head['op'] == _OP_MESSAGE).all():
         return None
-    length = _field(rows, 1, '<u8')
+    length = head['length']
     if (length < _MIN_MESSAGE).any() or (length > n).any():
         return None
     nxt = offsets + 9 + length.astype(np.int64)
@@ -203,14 +216,18 @@ def segment_columns(seg: Segment, buf: bytes, offsets: np.ndarray | None,
         return _fallback(seg, buf, wanted)
     at, rows = got
     count = int(at.size)
-    cid = _field(rows, 9, '<u2')
-    keep = np.isin(cid, np.fromiter(wanted, dtype=np.uint16, count=len(wanted)))
+    rec = _records(rows)
+    cid = rec['channel']
+    lut = np.zeros(65536, dtype=bool)
+    lut[list(wanted)] = True
+    keep = lut[cid]
     if not keep.all():
-        at, rows, cid = at[keep], rows[keep], cid[keep]
+        at, rec = at[keep], rec[keep]
+        cid = rec['channel']
     m = at.size
-    stamps = _field(rows, 15, '<u8')
-    plen = _field(rows, 1, '<u8').astype(np.int64) - _MIN_MESSAGE
-    header_ok = (rows[:, 31] == 0) & (rows[:, 32] == 1)
+    stamps = rec['log_time'].copy()
+    plen = rec['length'].astype(np.int64) - _MIN_MESSAGE
+    header_ok = (rec['enc0'] == 0) & (rec['enc1'] == 1)
     codes = np.empty(m, dtype=np.int8)
     number = np.full(m, np.nan)
     tix = np.full(m, -1, dtype=np.int32)
@@ -220,17 +237,17 @@ def segment_columns(seg: Segment, buf: bytes, offsets: np.ndarray | None,
         if sel.size == 0:
             continue
         codes[sel] = TOPIC_CODES[topic]
-        sub = rows[sel]
+        sub = rec[sel]
         if kind == KIND_FLOAT64:
             if not (header_ok[sel] & (plen[sel] >= 12)).all():
                 return _fallback(seg, buf, wanted)
-            number[sel] = _field(sub, 35, '<f8')
+            number[sel] = sub['f64']
         elif kind == KIND_FLOAT32:
             if not (header_ok[sel] & (plen[sel] >= 8)).all():
                 return _fallback(seg, buf, wanted)
-            number[sel] = _field(sub, 35, '<f4')
+            number[sel] = sub['f32']
         elif kind == KIND_STRING:
-            k = _field(sub, 35, '<u4').astype(np.int64)
+            k = sub['u32'].astype(np.int64)
             if not (header_ok[sel] & (k >= 1) & (k <= plen[sel] - 8)
                     & (k - 1 <= _STRING_WINDOW)).all():
                 return _fallback(seg, buf, wanted)
@@ -331,7 +348,8 @@ def _check_file(mf: McapFile) -> int:
     with _open(mf.path) as fh:
         for seg in mf.segments:
             buf = read_segment(fh, seg)
-            got = _verified(buf, _padded(buf), _index_offsets(fh, seg))
+            got = _verified(buf, np.frombuffer(buf, dtype=np.uint8), _index_offsets(fh, seg),
+                            width=9)
             count += int(got[0].size) if got is not None else count_records(seg, buf)
     if mf.message_count is not None and count != mf.message_count:
         raise BagError(f'bag {mf.path}: corrupt MCAP: {count} message records, its '
