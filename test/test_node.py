@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from hpcfoul_ros.core.chain.dose import KG_TO_MG, dose_rate_kg_s, integrate_held
+from hpcfoul_ros.core.chain.dose import dose_rate_kg_s, integrate_held
 from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
 from hpcfoul_ros.core.chain.environment import default_environments
 from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
@@ -28,6 +28,7 @@ from hpcfoul_ros.core.chain.parameters import default_engine
 from hpcfoul_ros.core.drivers.model import HpcFoulingModel
 from hpcfoul_ros.core.drivers.scenarios import cycles_to_threshold
 from hpcfoul_ros.core.streaming.tracker import EngineTracker, TrackerConfig
+from hpcfoul_ros.core.units import MG_PER_KG
 from hpcfoul_ros.flight_publisher import (
     DEFAULT_START_NS,
     FlightSample,
@@ -168,7 +169,7 @@ def test_consistency_node_vs_core_full_rak_jja_return_flight(graph, tmp_path):
     t = (np.array([s.stamp_ns for s in samples]) - samples[0].stamp_ns) * 1e-9
     rate = dose_rate_kg_s(ENGINE, FLOW, ENVS['RAK'], 'JJA', [s.altitude_m for s in samples],
                           [s.mach for s in samples], [s.n1_pct for s in samples])
-    phases = {k: v * KG_TO_MG for k, v in integrate_held(t, rate, [s.phase for s in samples])
+    phases = {k: v * MG_PER_KG for k, v in integrate_held(t, rate, [s.phase for s in samples])
               .items()}
     cycle_dose = sum(v for k, v in phases.items() if k != 'taxi_in')  # touchdown at taxi_in
     assert probe.value('eng_a', EFF, 'cycles') == '1'

@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hpcfoul_ros.core.chain.dose import KG_TO_MG, dose_rate_kg_s, flight_dose, integrate_held
+from hpcfoul_ros.core.chain.dose import dose_rate_kg_s, flight_dose, integrate_held
 from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
 from hpcfoul_ros.core.chain.environment import default_environments, season_from_stamp_ns
 from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
 from hpcfoul_ros.core.chain.parameters import default_engine
 from hpcfoul_ros.core.data.flight_synthesis import parse_start, synthesize_flights
 from hpcfoul_ros.core.errors import HpcFoulError
+from hpcfoul_ros.core.units import MG_PER_KG
 
 PROFILE = default_flight_profile()
 ENVS = default_environments()
@@ -71,7 +72,7 @@ def test_consistency_stream_dose_vs_flight_dose():
     season = season_from_stamp_ns(int(t[0]))
     assert season == 'MAM'
     rate = dose_rate_kg_s(engine, flow, ENVS['PEK'], season, alt, mach, n1)
-    got = sum(integrate_held((t - t[0]) / NS, rate, list(phase)).values()) * KG_TO_MG
+    got = sum(integrate_held((t - t[0]) / NS, rate, list(phase)).values()) * MG_PER_KG
     ref = flight_dose(engine, ENVS['PEK'], 'MAM', PROFILE).dose_mg
     assert got == pytest.approx(ref, rel=1e-12)
 

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from hpcfoul_ros.core import HpcFoulError, HpcFoulingModel
-from hpcfoul_ros.core.chain.dose import KG_TO_MG, dose_rate_kg_s, flight_dose, integrate_held
+from hpcfoul_ros.core.chain.dose import dose_rate_kg_s, flight_dose, integrate_held
 from hpcfoul_ros.core.chain.engine_flow import DeckMassFlow, SurrogateMassFlow
 from hpcfoul_ros.core.chain.environment import SEASONS, default_environments
 from hpcfoul_ros.core.chain.flight_profile import PHASES, default_flight_profile
@@ -24,6 +24,7 @@ from hpcfoul_ros.core.streaming.tracker import (
     validate_node_settings,
     validate_tracker_config,
 )
+from hpcfoul_ros.core.units import MG_PER_KG
 
 ENGINE = default_engine()
 ENVS = default_environments()
@@ -112,7 +113,7 @@ def test_default_mach_used_without_mach_topic():
     rate = dose_rate_kg_s(ENGINE, FLOW, ENVS['RAK'], 'JJA', s.altitude_m, mach, s.n1_pct)
     want = integrate_held(s.time_s, rate, s.phase)
     assert_allclose(tr.last_flight_dose_mg + tr.flight_dose_mg,
-                    sum(want.values()) * KG_TO_MG, rtol=1e-12)
+                    sum(want.values()) * MG_PER_KG, rtol=1e-12)
 
 
 class ScaledSurrogate(SurrogateMassFlow):
@@ -147,8 +148,8 @@ def test_any_mass_flow_model_takes_the_vectorised_path(flow_kind, tmp_path):
     rate = dose_rate_kg_s(ENGINE, flow, ENVS['RAK'], 'JJA', s.altitude_m, s.mach, s.n1_pct)
     want = integrate_held(s.time_s, rate, s.phase)
     assert_allclose(tr.last_flight_dose_mg + tr.flight_dose_mg,
-                    sum(want.values()) * KG_TO_MG, rtol=1e-12)
-    assert_allclose(tr.phase_dose_mg['taxi_in'], want['taxi_in'] * KG_TO_MG, rtol=1e-12)
+                    sum(want.values()) * MG_PER_KG, rtol=1e-12)
+    assert_allclose(tr.phase_dose_mg['taxi_in'], want['taxi_in'] * MG_PER_KG, rtol=1e-12)
     if flow_kind == 'subclass':
         base = flight_dose(ENGINE, ENVS['RAK'], 'JJA', PROFILE, flow=FLOW).dose_mg
         assert_allclose(tr.last_flight_dose_mg + tr.flight_dose_mg, 1.25 * base, rtol=1e-12)
@@ -183,7 +184,7 @@ def test_gap_is_counted_and_not_integrated():
     tr.submit('n1', T0 + 5 * 10**9, 30.0)
     one = tr.flight_dose_mg
     rate = float(dose_rate_kg_s(ENGINE, FLOW, ENVS['RAK'], 'JJA', 0.0, 0.0, 30.0))
-    assert_allclose(one, rate * 5.0 * KG_TO_MG, rtol=1e-14)
+    assert_allclose(one, rate * 5.0 * MG_PER_KG, rtol=1e-14)
     tr.submit('n1', T0 + 16 * 10**9, 30.0)  # 11 s > 10 s: skipped
     assert tr.gaps == 1 and tr.flight_dose_mg == one
     tr.submit('n1', T0 + 26 * 10**9, 30.0)  # exactly 10 s: integrated
@@ -414,7 +415,7 @@ def test_no_dose_dropped_and_bad_samples_counted(stream):
             mach = held.get('mach', PROFILE.default_mach(held['flight_phase'], held['altitude']))
             rate = float(dose_rate_kg_s(ENGINE, FLOW, ENVS['RAK'], 'JJA', held['altitude'], mach,
                                         held['n1']))
-            total += rate * (ns - last) * 1e-9 * KG_TO_MG
+            total += rate * (ns - last) * 1e-9 * MG_PER_KG
         last = ns
         held[topic] = value
     assert tr.rejected_samples == sum(1 for *_, ok in stream if not ok)
@@ -424,5 +425,5 @@ def test_no_dose_dropped_and_bad_samples_counted(stream):
     assert sum(tr.phase_dose_mg.values()) == pytest.approx(tr.flight_dose_mg, rel=1e-12,
                                                            abs=1e-12)
     assert tr.model.state.cycles == len(tr.flights)
-    assert_allclose(tr.model.state.inlet_dose_kg * KG_TO_MG,
+    assert_allclose(tr.model.state.inlet_dose_kg * MG_PER_KG,
                     sum(f['dose_mg'] for f in tr.flights), rtol=1e-12, atol=1e-12)

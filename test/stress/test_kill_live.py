@@ -32,12 +32,12 @@ from itertools import groupby
 import pytest
 
 from hpcfoul_ros.bag import bag_topic_types, iter_bag_samples
-from hpcfoul_ros.core.chain.dose import KG_TO_MG
 from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
 from hpcfoul_ros.core.chain.environment import default_environments
 from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
 from hpcfoul_ros.core.chain.parameters import default_engine
 from hpcfoul_ros.core.streaming.tracker import EngineTracker, TrackerConfig
+from hpcfoul_ros.core.units import MG_PER_KG
 
 from ._util import REPO, STRESS, NodeProcess, Probe, check_mass_conservation, make_bag
 
@@ -69,7 +69,7 @@ def reference(samples):
         tracker.submit(topic, stamp, value)
         rate = tracker.rate_kg_s()
         if rate is not None:
-            max_rate = max(max_rate, rate * KG_TO_MG)
+            max_rate = max(max_rate, rate * MG_PER_KG)
     return tracker, max_rate
 
 

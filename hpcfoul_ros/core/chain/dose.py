@@ -27,16 +27,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..units import MG_PER_KG
 from .atmosphere import isa_density
 from .engine_flow import MassFlowModel, SurrogateMassFlow
 from .environment import AirportEnvironment
 from .flight_profile import PHASES, FlightProfile
 from .parameters import EngineParameters
 
-__all__ = ['KG_TO_MG', 'FlightDose', 'dose_rate_kg_s', 'flight_dose', 'integrate_held',
+__all__ = ['FlightDose', 'dose_rate_kg_s', 'flight_dose', 'integrate_held',
            'transmitted_core_fraction']
 
-KG_TO_MG = 1e6  #: milligrams per kilogram [mg/kg] (edge conversion only)
 
 
 def transmitted_core_fraction(engine: EngineParameters) -> float:
@@ -171,5 +171,5 @@ def flight_dose(engine: EngineParameters, airport: AirportEnvironment, season: s
     flow = flow or SurrogateMassFlow(engine.mass_flow)
     s = profile.sample(airport, period_s)
     rate = dose_rate_kg_s(engine, flow, airport, season, s.altitude_m, s.mach, s.n1_pct)
-    phases = {k: v * KG_TO_MG for k, v in integrate_held(s.time_s, rate, s.phase).items()}
+    phases = {k: v * MG_PER_KG for k, v in integrate_held(s.time_s, rate, s.phase).items()}
     return FlightDose(airport.code, season, float(sum(phases.values())), phases)

@@ -29,12 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from ..chain.dose import KG_TO_MG, dose_rate_kg_s, integrate_held
+from ..chain.dose import dose_rate_kg_s, integrate_held
 from ..chain.engine_flow import MassFlowModel
 from ..chain.environment import SEASONS, EnvironmentSet, season_from_stamp_ns
 from ..chain.flight_profile import GROUND_PHASES, FlightProfile
 from ..chain.parameters import EngineParameters
 from ..errors import HpcFoulError
+from ..units import MG_PER_KG
 from .flight_synthesis import FlightStreams, TopicStream
 from .n1_schedule import mach_from_cas, scheduled_mach, scheduled_n1
 from .phases import (
@@ -293,7 +294,7 @@ def series_doses(series: FlightSeries, engine: EngineParameters, flow: MassFlowM
     doses, phases, tds, sea = [], [], [], []
     for i in range(len(bounds) - 1):
         a, b = bounds[i], bounds[i + 1]
-        part = {k: v * KG_TO_MG for k, v in integrate_held(
+        part = {k: v * MG_PER_KG for k, v in integrate_held(
             time_s[a:b + 1], rate[a:b + 1], series.phase[a:b + 1].tolist()).items()}
         total = float(sum(part.values()))
         if i < len(series.touchdowns):

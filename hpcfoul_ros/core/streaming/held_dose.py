@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..chain.dose import KG_TO_MG, dose_rate_kg_s
+from ..chain.dose import dose_rate_kg_s
 from ..chain.engine_flow import MassFlowModel
 from ..chain.environment import SEASONS, EnvironmentSet
 from ..chain.flight_profile import PHASES, FlightProfile
 from ..chain.parameters import EngineParameters
+from ..units import MG_PER_KG
 
 __all__ = ['PHASE_INDEX', 'HeldDoseIntegrator', 'accumulate_mg', 'add_phase_doses']
 
@@ -157,7 +158,7 @@ class HeldDoseIntegrator:
     def interval_doses_mg(self, airport_idx: np.ndarray, season_idx: np.ndarray,
                           phase_idx: np.ndarray, altitude_m: np.ndarray, mach: np.ndarray,
                           n1_pct: np.ndarray, dt_s: np.ndarray) -> np.ndarray:
-        """Dose of each interval, ``rate * dt * KG_TO_MG`` [mg].
+        """Dose of each interval, ``rate * dt * MG_PER_KG`` [mg].
 
         Parameters are those of :meth:`rates_kg_s` plus ``dt_s``, each interval's
         duration [s]. Returns an empty array for no intervals.
@@ -169,4 +170,4 @@ class HeldDoseIntegrator:
         if dt_s.size == 0:
             return np.empty(0)
         rate = self.rates_kg_s(airport_idx, season_idx, phase_idx, altitude_m, mach, n1_pct)
-        return rate * dt_s * KG_TO_MG
+        return rate * dt_s * MG_PER_KG
