@@ -47,15 +47,18 @@ def _iso(stamp_ns: int) -> str:
 
 
 def write_flight_bag(streams: FlightStreams, out: str | Path, *, single_file: bool = False,
-                     compress: bool = False) -> Path:
+                     compress: bool = False, custom_data: dict[str, str] | None = None) -> Path:
     """Write ``streams`` as a rosbag2 directory (or one ``.mcap`` file); return its path.
 
-    ``compress``: zstd-compressed MCAP chunks.
+    ``compress``: zstd-compressed MCAP chunks; ``custom_data``: string pairs for
+    ``metadata.yaml`` (e.g. where the samples came from).
     """
     out = Path(out)
 
     def write(bag_dir: Path) -> None:
         with FlightBagWriter(bag_dir, compress=compress) as w:
+            for key, value in (custom_data or {}).items():
+                w.set_custom_data(key, value)
             w.write_samples(streams.messages())
 
     if single_file:

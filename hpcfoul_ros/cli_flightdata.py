@@ -26,6 +26,9 @@ __all__ = ['load_series', 'register', 'series_summary']
 
 FORMATS = ('adsb', 'table')
 TRAJECTORY_SUFFIXES = ('.csv', *PARQUET_SUFFIXES)
+#: ``metadata.yaml`` ``custom_data`` keys of an imported bag: where each signal came from.
+CUSTOM_KEYS = {'n1': 'hpcfoul_ros.n1', 'mach': 'hpcfoul_ros.mach',
+               'flight_phase': 'hpcfoul_ros.flight_phase', 'source': 'hpcfoul_ros.source'}
 
 
 def _iso(stamp_ns: int) -> str:
@@ -90,6 +93,35 @@ def _pending(series: FlightSeries) -> bool:
 
 
 # ------------------------------------------------------------------- import
+def bag_custom_data(series: FlightSeries, source: str) -> dict[str, str]:
+    """The ``custom_data`` an imported bag carries (how N1, Mach and phase were obtained)."""
+    est = 'estimated: flight-profile schedule (config/flight_profile.yaml)'
+    return {CUSTOM_KEYS['n1']: est if series.n1_estimated else 'recorded',
+            CUSTOM_KEYS['mach']: ('estimated: flight profile or CAS' if series.mach_estimated
+                                  else 'recorded'),
+            CUSTOM_KEYS['flight_phase']: ('detected: docs/flightdata.md rules'
+                                          if series.phases_detected else 'recorded'),
+            CUSTOM_KEYS['source']: f'{source} ({series.icao24})'}
+
+
+def bag_marks(bag: str | Path) -> dict[str, Any]:
+    """``n1_estimated``/``mach_estimated``/``phases_detected`` of an imported bag ({} if none)."""
+    from .bag.layout import resolve_bag
+
+    try:
+        meta = resolve_bag(bag).metadata or {}
+    except (HpcFoulError, OSError):
+        return {}
+    custom = meta.get('custom_data') or {}
+    if not isinstance(custom, dict) or CUSTOM_KEYS['n1'] not in custom:
+        return {}
+    return {'n1_estimated': str(custom[CUSTOM_KEYS['n1']]).startswith('estimated'),
+            'mach_estimated': str(custom.get(CUSTOM_KEYS['mach'], '')).startswith('estimated'),
+            'phases_detected': str(custom.get(CUSTOM_KEYS['flight_phase'], '')).startswith(
+                'detected'),
+            'source': custom.get(CUSTOM_KEYS['source'])}
+
+
 def cmd_import(args: argparse.Namespace) -> dict[str, Any]:
     from .cli import Context
     from .cli_bags import write_flight_bag
@@ -99,7 +131,8 @@ def cmd_import(args: argparse.Namespace) -> dict[str, Any]:
     series = load_series(args.file, ctx, **_source_kw(args))[0]
     t1 = time.perf_counter()
     path = write_flight_bag(series.streams(), args.out, single_file=args.single_mcap,
-                            compress=args.compress)
+                            compress=args.compress,
+                            custom_data=bag_custom_data(series, Path(args.file).name))
     t2 = time.perf_counter()
     out = {'file': str(args.file), 'format': args.format, 'out': str(path),
            **series_summary(series), 'seconds': {'convert': t1 - t0, 'write': t2 - t1}}
@@ -275,7 +308,7 @@ def _add_source_args(p: argparse.ArgumentParser, *, with_airport: bool = True) -
 
 
 def _wrap(p: argparse.ArgumentParser, flag: str, handler: Any,
-          check: Any = None) -> None:
+          check: Any = None, after: Any = None) -> None:
     original = p.get_default('func')
 
     def func(args: argparse.Namespace) -> dict[str, Any]:
@@ -283,7 +316,8 @@ def _wrap(p: argparse.ArgumentParser, flag: str, handler: Any,
             return handler(args)
         if check is not None:
             check(args)
-        return original(args)
+        out = original(args)
+        return after(args, out) if after is not None else out
 
     p.set_defaults(func=func)
 
@@ -297,6 +331,16 @@ def _dose_check(args: argparse.Namespace) -> None:
 def _replay_check(args: argparse.Namespace) -> None:
     if not args.bag:
         raise HpcFoulError('replay: give a BAG (rosbag2 directory or .mcap) or --table FILE')
+
+
+def _replay_marks(args: argparse.Namespace, out: dict[str, Any]) -> dict[str, Any]:
+    """An imported bag's replay says what was estimated (from its custom_data)."""
+    marks = bag_marks(args.bag)
+    if marks:
+        out.update(marks)
+        if not args.json and marks['n1_estimated']:
+            print(f'  N1 estimated (imported from {marks["source"]}: flight-profile schedule)')
+    return out
 
 
 def register(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -316,7 +360,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         p.add_argument('--table', help='replay a trajectory/table file (CSV or Parquet) '
                                        'directly instead of a bag')
         _add_source_args(p, with_airport=False)
-        _wrap(p, 'table', cmd_replay_table, _replay_check)
+        _wrap(p, 'table', cmd_replay_table, _replay_check, _replay_marks)
     p = sub.choices['dose']
     p.add_argument('--trajectory', help='per-flight doses of a recorded trajectory/table '
                                         '(CSV or Parquet) instead of the generic profile')

@@ -77,6 +77,9 @@ def test_import_replay_and_dose_trajectory_agree(capsys, tmp_path, src, extra):
     assert table['n1_estimated'] == dose['n1_estimated'] == imp['n1_estimated'] == (
         src != QAR)
     assert bag['gaps'] == table['gaps'] == dose['gaps']
+    # the bag carries how N1 and the phases were obtained; its replay says so
+    assert bag['n1_estimated'] == imp['n1_estimated']
+    assert bag['phases_detected'] == imp['phases_detected'] is True
 
 
 def test_qar_parquet_equals_csv(capsys, tmp_path):

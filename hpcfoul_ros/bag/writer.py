@@ -133,6 +133,12 @@ class BagWriter:
         conn = self.connection(topic, msgtype, transient_local=transient_local)
         self._writer.write(conn, int(stamp_ns), data)
 
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Store a string pair in ``metadata.yaml`` ``custom_data`` (rosbag2 v9)."""
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise BagError(f'bag output {self.path}: custom_data {key!r}: expected strings')
+        self._writer.set_custom_data(key, value)
+
     def close(self) -> None:
         """Write the summary and ``metadata.yaml`` (idempotent)."""
         if not self.closed:
