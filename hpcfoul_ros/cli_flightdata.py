@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .cli_bags import _iso
 from .core.chain.environment import SEASONS
 from .core.data.flight_series import DEFAULT_RADIUS_KM, FlightSeries, build_series, series_doses
 from .core.data.trajectory import adsb_trajectories, parse_column_map, table_trajectory
@@ -29,11 +30,6 @@ TRAJECTORY_SUFFIXES = ('.csv', *PARQUET_SUFFIXES)
 #: ``metadata.yaml`` ``custom_data`` keys of an imported bag: where each signal came from.
 CUSTOM_KEYS = {'n1': 'hpcfoul_ros.n1', 'mach': 'hpcfoul_ros.mach',
                'flight_phase': 'hpcfoul_ros.flight_phase', 'source': 'hpcfoul_ros.source'}
-
-
-def _iso(stamp_ns: int) -> str:
-    import datetime as _dt
-    return _dt.datetime.fromtimestamp(stamp_ns / 1e9, tz=_dt.UTC).isoformat()
 
 
 def load_series(path: str | Path, ctx: Any, *, fmt: str = 'adsb', airport: str | None = None,

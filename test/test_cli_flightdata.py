@@ -141,3 +141,26 @@ def test_routes_trajectories_figure(capsys, tmp_path):
     g = out['airports']['RAK']
     assert g['p10_mg'] <= g['median_mg'] <= g['p90_mg'] and 'JJA' in g['generic_mg']
     assert (tmp_path / 'r.png').stat().st_size > 10_000 and (tmp_path / 'r.json').is_file()
+
+
+def test_recorded_phase_column_is_used_not_detected(capsys, tmp_path):
+    """A table with a phase column: phases are taken as recorded (phases_detected false);
+    recording the detected phases gives the detected run's doses back."""
+    from hpcfoul_ros.core.chain.environment import load_environments
+    from hpcfoul_ros.core.chain.flight_profile import load_flight_profile
+    from hpcfoul_ros.core.data.flight_series import build_series
+    from hpcfoul_ros.core.data.trajectory import parse_column_map, table_trajectory
+
+    cols = read_columns(QAR)
+    cmap, units = parse_column_map(QAR_ARGS[5], 'c'), parse_column_map(QAR_ARGS[7], 'u')
+    detected = build_series(table_trajectory(cols, cmap, units), load_environments(),
+                            load_flight_profile(), airport='PEK')
+    n = len(cols[QAR_COLUMNS['time']])
+    assert len(detected) == n  # no row dropped or merged: phases line up with the rows
+    cols['PHASE'] = detected.phase.tolist()
+    src = write_columns(cols, tmp_path / 'qar_phase.csv')
+    argv = [*QAR_ARGS[:5], QAR_ARGS[5] + ',phase=PHASE', *QAR_ARGS[6:]]
+    rec = run(capsys, 'dose', '--trajectory', src, *argv)
+    det = run(capsys, 'dose', '--trajectory', QAR, *QAR_ARGS)
+    assert rec['phases_detected'] is False and det['phases_detected'] is True
+    np.testing.assert_allclose(rec['dose_mg'], det['dose_mg'], rtol=1e-12)

@@ -23,12 +23,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..chain.environment import AirportEnvironment
+from .trajectory import FT, KT
 
 __all__ = ['QAR_COLUMNS', 'AdsbFlightPlan', 'SyntheticAdsb', 'flight_truth', 'synthesize_adsb',
            'synthesize_qar']
 
-FT = 0.3048
-KT = 1852.0 / 3600.0
 _NS = 1_000_000_000
 
 

@@ -51,6 +51,7 @@ import numpy as np
 
 from ..chain.flight_profile import GROUND_PHASES, FlightProfile
 from ..errors import HpcFoulError
+from .trajectory import KT
 
 __all__ = [
     'FlightRun',
@@ -64,9 +65,6 @@ __all__ = [
     'true_runs',
     'window_mean',
 ]
-
-KT = 1852.0 / 3600.0  # [m/s]
-
 
 @dataclass(frozen=True)
 class PhaseRules:

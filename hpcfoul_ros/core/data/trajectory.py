@@ -46,6 +46,8 @@ from ..errors import HpcFoulError
 
 __all__ = [
     'ADSB_COLUMNS',
+    'FT',
+    'KT',
     'TABLE_QUANTITIES',
     'UNITS',
     'Trajectory',
