@@ -164,3 +164,21 @@ def test_recorded_phase_column_is_used_not_detected(capsys, tmp_path):
     det = run(capsys, 'dose', '--trajectory', QAR, *QAR_ARGS)
     assert rec['phases_detected'] is False and det['phases_detected'] is True
     np.testing.assert_allclose(rec['dose_mg'], det['dose_mg'], rtol=1e-12)
+
+
+def test_adsb_parquet_with_timestamp_type_equals_csv(capsys, tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols = read_columns(ADSB)
+    stamps = np.array([np.datetime64(s.replace('+00:00', '')) for s in cols['timestamp']],
+                      dtype='datetime64[ns]')
+    nums = ('latitude', 'longitude', 'altitude', 'groundspeed', 'vertical_rate', 'track')
+    table = pa.table({'timestamp': pa.array(stamps, type=pa.timestamp('ns', tz='UTC')),
+                      'icao24': cols['icao24'], 'callsign': cols['callsign'],
+                      **{k: pa.array([float(x) for x in cols[k]]) for k in nums},
+                      'onground': pa.array([x == 'True' for x in cols['onground']])})
+    pq.write_table(table, tmp_path / 'a.parquet')
+    a = run(capsys, 'dose', '--trajectory', ADSB)
+    b = run(capsys, 'dose', '--trajectory', tmp_path / 'a.parquet')
+    assert a['dose_mg'] == b['dose_mg'] and len(a['dose_mg']) == 2
