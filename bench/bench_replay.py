@@ -1,27 +1,34 @@
 #!/usr/bin/env python3
-"""Samples per second of the offline replay vs rosbags' raw message iteration.
+"""Messages per second of the offline and node bag replay vs rosbags' raw iteration.
 
-Issue 6, item 4. On a one-engine-year bag at 1 Hz (1,500 Marrakech return
-flights from ``hpcfoul make-bag``), in the same run:
+Issues 6 (item 4), 10 (item 2) and 13 (item 1). On a one-engine-year bag at 1 Hz
+(1,500 Marrakech return flights from ``hpcfoul make-bag``, 14 M messages), in the same
+run:
 
 - raw: rosbags ``AnyReader`` over every connection of the bag, each message
   deserialised (``reader.deserialize``): the floor any Python bag consumer pays;
-- replay: the ``hpcfoul replay BAG`` command path in-process (bag identity
-  digest, bag decoding, Layer 1 dose integration, touchdown logic, Layers 2-4,
-  the JSON summary), i.e. all layers;
-- node: ``fouling_node -p bag:=BAG`` as a subprocess (rclpy, diagnostics
-  published as it goes, state file), on a 10-flight and the 1,500-flight bag.
-  Its rate is the differential (messages_big - messages_small) / (wall_big -
-  wall_small), so process start-up and the 0.5 s latch wait cancel. The big run's
-  state file (written at every touchdown) is followed while it runs: RSS (/proc
-  VmRSS) once it shows cycle 10 vs at the end (1,500 flights), and the peak (VmHWM).
+- per-sample: :func:`hpcfoul_ros.bag.iter_bag_samples` through
+  :meth:`EngineTracker.submit` one message at a time (the live node's path; Layer 1
+  buffered and evaluated per flight by the one vectorised dose-rate function);
+- columnar: :func:`hpcfoul_ros.bag.columns.iter_bag_columns` chunks through
+  :meth:`EngineTracker.submit_chunk` (same numbers, checked here: cycles, rejected
+  samples and the doses to 1e-12);
+- replay: the ``hpcfoul replay BAG`` command path in-process (bag identity digest, the
+  full framing check, decoding, Layers 1-4, the JSON summary), i.e. all layers;
+- node: ``fouling_node -p bag:=BAG`` as a subprocess (rclpy, diagnostics published as it
+  goes, state file), on a 10-flight and the 1,500-flight bag. Its rate is the
+  differential (messages_big - messages_small) / (wall_big - wall_small), so process
+  start-up and the 0.5 s latch wait cancel;
+- RSS: the node and ``hpcfoul replay --state-file`` (both checkpoint the state file at
+  every touchdown) are followed while they run: RSS (/proc VmRSS) once the state shows
+  cycle 10, at the end (steady state) and the peak (VmHWM).
 
-Samples = bag messages on the input topics (one message is one sample of one
-signal); both paths see the same messages. Bags are generated once into
-``--work-dir`` and reused while their parameters match.
+Samples = bag messages on the input topics (one message is one sample of one signal);
+every path sees the same messages. Bags are generated once into ``--work-dir`` and reused
+while their parameters match.
 
-Usage: ``python bench/bench_replay.py [--quick] [--no-node]``; the last line of
-stdout is one JSON object.
+Usage: ``python bench/bench_replay.py [--quick] [--no-node]``; the last line of stdout is
+one JSON object.
 """
 
 from __future__ import annotations
@@ -38,8 +45,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-TARGET_RATIO = 0.7  # issue 6
+TARGET_RATE = 3e6  # issue 13: offline replay >= 3e6 messages/s
+TARGET_RATIO = 10.0  # issue 13: offline replay >= 10x rosbags' raw iteration
+TARGET_NODE_RATE = 1e6  # issue 13: node bag replay >= 1e6 messages/s
 RSS_TOLERANCE = 0.10  # issue 6: RSS after 1,500 flights within 10 % of RSS after 10
+PEAK_TOLERANCE = 1.3  # issue 13: peak RSS within 1.3x of the steady state
 MAKE_BAG = ['--airport', 'RAK', '--start', '2025-01-01', '--rate', '1']
 
 
@@ -85,6 +95,59 @@ def raw_iteration(bag: Path) -> tuple[int, float]:
     return n, time.perf_counter() - t
 
 
+def _tracker() -> Any:
+    from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow
+    from hpcfoul_ros.core.chain.environment import default_environments
+    from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
+    from hpcfoul_ros.core.chain.parameters import default_engine
+    from hpcfoul_ros.core.streaming.tracker import EngineTracker, TrackerConfig
+
+    engine = default_engine()
+    return EngineTracker(engine, default_environments(), default_flight_profile(),
+                         SurrogateMassFlow(engine.mass_flow), TrackerConfig())
+
+
+def per_sample_replay(bag: Path) -> tuple[Any, int, float]:
+    """Every sample through ``EngineTracker.submit``; (tracker, messages, seconds)."""
+    from hpcfoul_ros.bag import iter_bag_samples
+
+    tracker = _tracker()
+    t = time.perf_counter()
+    submit = tracker.submit
+    n = 0
+    for topic, stamp, value in iter_bag_samples(bag):
+        submit(topic, stamp, value)
+        n += 1
+    tracker.to_dict()
+    return tracker, n, time.perf_counter() - t
+
+
+def columnar_replay(bag: Path) -> tuple[Any, int, float]:
+    """Chunks of columns through ``EngineTracker.submit_chunk``; (tracker, messages, s)."""
+    from hpcfoul_ros.bag.columns import iter_bag_columns
+
+    tracker = _tracker()
+    t = time.perf_counter()
+    n = 0
+    for chunk in iter_bag_columns(bag):
+        n += len(chunk)
+        for _ in tracker.submit_chunk(chunk):
+            pass
+    tracker.to_dict()
+    return tracker, n, time.perf_counter() - t
+
+
+def same_numbers(a: Any, b: Any) -> bool:
+    """Cycles, rejections, gaps equal and every flight dose equal to 1e-12 (issue 13)."""
+    da, db = a.to_dict(), b.to_dict()
+    if (da['engine_state']['cycles'], da['rejected_samples'], da['gaps'], da['samples']) != \
+            (db['engine_state']['cycles'], db['rejected_samples'], db['gaps'], db['samples']):
+        return False
+    pairs = [(f['dose_mg'], g['dose_mg']) for f, g in zip(da['flights'], db['flights'])]
+    pairs.append((da['flight_dose_mg'], db['flight_dose_mg']))
+    return all(abs(x - y) <= 1e-12 * abs(x) for x, y in pairs)
+
+
 def offline_replay(bag: Path) -> tuple[dict[str, Any], float]:
     """The ``hpcfoul replay BAG`` command path in-process; (its JSON object, seconds)."""
     from hpcfoul_ros.cli import build_parser
@@ -112,25 +175,40 @@ def _proc_status_mb(pid: int) -> dict[str, float]:
 
 def node_replay(bag: Path, work: Path, domain_id: int, rss_at_cycle: int = 0,
                 poll_s: float = 0.05) -> dict[str, Any]:
-    """``fouling_node -p bag:=BAG`` in a subprocess: wall time, exit status, RSS.
-
-    The node's state file (checkpointed at every touchdown) is followed while it runs:
-    ``rss_at_cycle_mb`` is its RSS once the file shows cycle ``rss_at_cycle``,
-    ``rss_end_mb`` its RSS at the last
-    poll before exit, ``peak_rss_mb`` its VmHWM then. (``ru_maxrss`` of the child is not
-    used: on Linux it includes the parent's pages at fork time.)
-    """
+    """``fouling_node -p bag:=BAG`` in a subprocess: wall time, exit status, RSS."""
     state = work / f'{bag.name}.state.json'
-    state.unlink(missing_ok=True)
     cmd = [sys.executable, '-m', 'hpcfoul_ros.node', '--ros-args', '-p', f'bag:={bag}',
            '-p', f'state_file:={state}', '-p', 'engine_id:=bench']
     env = dict(os.environ)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env.pop('ROS_STATIC_PEERS', None)
-    env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'  # touchdown lines reach the log at once
+    env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'
     env['PYTHONUNBUFFERED'] = '1'
-    log = work / f'{bag.name}.node.log'
+    return follow_process(cmd, env, state, work / f'{bag.name}.node.log', rss_at_cycle, poll_s)
+
+
+def cli_replay(bag: Path, work: Path, rss_at_cycle: int = 0,
+               poll_s: float = 0.05) -> dict[str, Any]:
+    """``hpcfoul replay BAG --state-file S`` in a subprocess: wall time, exit status, RSS."""
+    state = work / f'{bag.name}.cli.state.json'
+    cmd = [sys.executable, '-m', 'hpcfoul_ros.cli', 'replay', str(bag), '--state-file',
+           str(state), '--json']
+    return follow_process(cmd, dict(os.environ), state, work / f'{bag.name}.cli.log',
+                          rss_at_cycle, poll_s)
+
+
+def follow_process(cmd: list[str], env: dict[str, str], state: Path, log: Path,
+                   rss_at_cycle: int, poll_s: float) -> dict[str, Any]:
+    """Run ``cmd`` and follow it: wall time, exit status, RSS at a cycle, at the end, peak.
+
+    The state file (checkpointed at every touchdown) is followed while it runs:
+    ``rss_at_cycle_mb`` is its RSS once the file shows cycle ``rss_at_cycle``,
+    ``rss_end_mb`` its RSS at the last poll before exit, ``peak_rss_mb`` its VmHWM then.
+    (``ru_maxrss`` of the child is not used: on Linux it includes the parent's pages at
+    fork time.)
+    """
+    state.unlink(missing_ok=True)
     rss_at = None
     last: dict[str, float] = {}
     cycle_seen = 0
@@ -142,7 +220,7 @@ def node_replay(bag: Path, work: Path, domain_id: int, rss_at_cycle: int = 0,
             now = _proc_status_mb(proc.pid)
             if now:
                 last = now
-            try:  # the node checkpoints the state file at every touchdown (atomic rename)
+            try:  # the state file is checkpointed at every touchdown (atomic rename)
                 st = state.stat()
                 if (st.st_mtime_ns, st.st_ino) != stamp:
                     stamp = (st.st_mtime_ns, st.st_ino)
@@ -163,6 +241,16 @@ def node_replay(bag: Path, work: Path, domain_id: int, rss_at_cycle: int = 0,
     return {'wall_s': wall, 'exit': proc.returncode, 'rss_at_cycle': rss_at_cycle,
             'rss_at_cycle_mb': rss_at, 'rss_end_mb': last.get('VmRSS'),
             'peak_rss_mb': last.get('VmHWM'), 'cycles': cycles, 'log': str(log)}
+
+
+def _rss_summary(run: dict[str, Any]) -> dict[str, Any]:
+    r_a, r_b, peak = run['rss_at_cycle_mb'], run['rss_end_mb'], run['peak_rss_mb']
+    growth = r_b / r_a - 1.0 if r_a and r_b else None
+    ratio = peak / r_b if peak and r_b else None
+    return {'rss_10_mb': r_a, 'rss_end_mb': r_b, 'peak_rss_mb': peak, 'rss_growth': growth,
+            'peak_over_steady': ratio,
+            'rss_flat': bool(growth is not None and growth <= RSS_TOLERANCE),
+            'peak_within_1_3x': bool(ratio is not None and ratio <= PEAK_TOLERANCE)}
 
 
 def _find_cycles(data: Any) -> int | None:
@@ -202,30 +290,40 @@ def main(argv: list[str] | None = None) -> int:
 
     # Same run, alternating, best of the repeats (the machine is shared).
     repeats = 3 if args.quick else 2
-    raw_s = rep_s = float('inf')
-    n_raw = 0
+    best = dict.fromkeys(('raw', 'per_sample', 'columnar', 'replay'), float('inf'))
+    n_raw = n_cols = 0
     out: dict[str, Any] = {}
+    consistent = True
     for _ in range(repeats):
         n_raw, t = raw_iteration(big)
-        raw_s = min(raw_s, t)
+        best['raw'] = min(best['raw'], t)
+        ref, n_ps, t = per_sample_replay(big)
+        best['per_sample'] = min(best['per_sample'], t)
+        got, n_cols, t = columnar_replay(big)
+        best['columnar'] = min(best['columnar'], t)
+        consistent = consistent and same_numbers(ref, got) and n_ps == n_cols
+        del ref, got
         out, t = offline_replay(big)
-        rep_s = min(rep_s, t)
+        best['replay'] = min(best['replay'], t)
     n_msgs = int(out['bag']['message_count'])
     if n_msgs != n_raw:
         print(f'message counts differ: replay {n_msgs}, rosbags {n_raw}', file=sys.stderr)
-    raw_rate = n_raw / raw_s
-    rep_rate = n_msgs / rep_s
-    print(f'raw rosbags: {n_raw} messages in {raw_s:.2f} s -> {raw_rate:.3g}/s; replay: '
-          f'{rep_s:.2f} s -> {rep_rate:.3g}/s; {out["cycles"]} cycles', file=sys.stderr)
+    rate = {k: n_msgs / v for k, v in best.items()}
+    print(f'raw rosbags {rate["raw"]:.3g}/s; per-sample {rate["per_sample"]:.3g}/s; columnar '
+          f'{rate["columnar"]:.3g}/s; hpcfoul replay {rate["replay"]:.3g}/s '
+          f'({rate["replay"] / rate["raw"]:.1f}x raw); {out["cycles"]} cycles', file=sys.stderr)
     result: dict[str, Any] = {
-        'raw_samples_per_s': raw_rate, 'replay_samples_per_s': rep_rate,
-        'ratio': rep_rate / raw_rate, 'node_samples_per_s': None,
-        'rss_10_mb': None, 'rss_1500_mb': None,
-        'messages': n_msgs, 'flights': n_big, 'replay_cycles': out['cycles'],
-        'raw_seconds': raw_s, 'replay_seconds': rep_s,
+        'raw_samples_per_s': rate['raw'], 'per_sample_samples_per_s': rate['per_sample'],
+        'columnar_samples_per_s': rate['columnar'], 'replay_samples_per_s': rate['replay'],
+        'ratio': rate['replay'] / rate['raw'],
+        'columnar_ratio': rate['columnar'] / rate['raw'],
+        'replay_vs_per_sample': rate['replay'] / rate['per_sample'],
+        'node_samples_per_s': None, 'messages': n_msgs, 'flights': n_big,
+        'replay_cycles': out['cycles'], 'seconds': best,
         'replay_rejected_samples': out.get('rejected_samples'),
+        'columnar_equals_per_sample': bool(consistent),
     }
-    ok = out['cycles'] == n_big and n_msgs == n_raw
+    ok = out['cycles'] == n_big and n_msgs == n_raw and consistent
     if not args.no_node:
         small = ensure_bag(work, n_small)
         node_bag = ensure_bag(work, n_node)
@@ -233,23 +331,26 @@ def main(argv: list[str] | None = None) -> int:
         node_msgs = offline_replay(node_bag)[0]['bag']['message_count']
         ns = node_replay(small, work, args.domain_id)
         nb = node_replay(node_bag, work, args.domain_id, rss_at_cycle=n_small)
+        cb = cli_replay(node_bag, work, rss_at_cycle=n_small)
         dt = nb['wall_s'] - ns['wall_s']
         node_rate = (node_msgs - small_msgs) / dt if dt > 0 else None
-        # Keys keep their issue names (10 / 1500 flights); the flights used are listed.
-        r_a, r_b = nb['rss_at_cycle_mb'], nb['rss_end_mb']
-        growth = r_b / r_a - 1.0 if r_a and r_b else None
+        node_rss, cli_rss = _rss_summary(nb), _rss_summary(cb)
         result.update({
-            'node_samples_per_s': node_rate, 'rss_10_mb': r_a, 'rss_1500_mb': r_b,
-            'rss_growth': growth, 'node_peak_rss_mb': nb['peak_rss_mb'],
-            'node_small': ns, 'node_big': nb, 'node_small_flights': n_small,
-            'node_big_flights': n_node,
+            'node_samples_per_s': node_rate, 'node_rss': node_rss, 'cli_rss': cli_rss,
+            'rss_10_mb': node_rss['rss_10_mb'], 'rss_1500_mb': node_rss['rss_end_mb'],
+            'node_peak_rss_mb': node_rss['peak_rss_mb'], 'node_small': ns, 'node_big': nb,
+            'cli_big': cb, 'node_small_flights': n_small, 'node_big_flights': n_node,
+            'meets_node_rate_target': bool(node_rate and node_rate >= TARGET_NODE_RATE),
         })
-        print(f'node: {ns["wall_s"]:.1f} s ({n_small} flights) and {nb["wall_s"]:.1f} s '
-              f'({n_node} flights) -> {node_rate and f"{node_rate:.3g}"}/s; RSS after '
-              f'{n_small} flights {r_a} MB, after {n_node} {r_b} MB, peak '
-              f'{nb["peak_rss_mb"]} MB', file=sys.stderr)
-        ok = ok and ns['exit'] == 0 and nb['exit'] == 0 and nb['cycles'] == n_node
-        result['rss_within_10pct'] = bool(growth is not None and growth <= RSS_TOLERANCE)
+        for name, run, rss in (('node', nb, node_rss), ('hpcfoul replay', cb, cli_rss)):
+            over = rss['peak_over_steady']
+            print(f'{name}: {run["wall_s"]:.1f} s ({n_node} flights); RSS after {n_small} '
+                  f'flights {rss["rss_10_mb"]} MB, at the end {rss["rss_end_mb"]} MB, peak '
+                  f'{rss["peak_rss_mb"]} MB ({over and round(over, 2)}x)', file=sys.stderr)
+        print(f'node rate {node_rate and f"{node_rate:.3g}"}/s', file=sys.stderr)
+        ok = ok and ns['exit'] == 0 and nb['exit'] == 0 and cb['exit'] == 0 \
+            and nb['cycles'] == n_node and cb['cycles'] == n_node
+    result['meets_rate_target'] = bool(rate['replay'] >= TARGET_RATE)
     result['meets_ratio_target'] = bool(result['ratio'] >= TARGET_RATIO)
     result['consistent'] = bool(ok)
     result['quick'] = bool(args.quick)

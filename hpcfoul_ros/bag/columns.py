@@ -221,13 +221,18 @@ def segment_columns(seg: Segment, buf: bytes, offsets: np.ndarray | None,
     lut = np.zeros(65536, dtype=bool)
     lut[list(wanted)] = True
     keep = lut[cid]
-    if not keep.all():
-        at, rec = at[keep], rec[keep]
-        cid = rec['channel']
+    every = bool(keep.all())
+
+    def column(name: str) -> np.ndarray:  # a field of the kept records (strided view first)
+        return rec[name].copy() if every else rec[name][keep]
+
+    if not every:
+        at, cid = at[keep], cid[keep]
     m = at.size
-    stamps = rec['log_time'].copy()
-    plen = rec['length'].astype(np.int64) - _MIN_MESSAGE
-    header_ok = (rec['enc0'] == 0) & (rec['enc1'] == 1)
+    stamps = column('log_time')
+    plen = column('length').astype(np.int64) - _MIN_MESSAGE
+    header_ok = (column('enc0') == 0) & (column('enc1') == 1)
+    payload = column('u32')  # Float32 bits or String length, at the same offset
     codes = np.empty(m, dtype=np.int8)
     number = np.full(m, np.nan)
     tix = np.full(m, -1, dtype=np.int32)
@@ -237,17 +242,17 @@ def segment_columns(seg: Segment, buf: bytes, offsets: np.ndarray | None,
         if sel.size == 0:
             continue
         codes[sel] = TOPIC_CODES[topic]
-        sub = rec[sel]
         if kind == KIND_FLOAT64:
             if not (header_ok[sel] & (plen[sel] >= 12)).all():
                 return _fallback(seg, buf, wanted)
-            number[sel] = sub['f64']
+            kept = np.flatnonzero(keep)[sel] if not every else sel
+            number[sel] = rec['f64'][kept]
         elif kind == KIND_FLOAT32:
             if not (header_ok[sel] & (plen[sel] >= 8)).all():
                 return _fallback(seg, buf, wanted)
-            number[sel] = sub['f32']
+            number[sel] = payload[sel].view('<f4')
         elif kind == KIND_STRING:
-            k = sub['u32'].astype(np.int64)
+            k = payload[sel].astype(np.int64)
             if not (header_ok[sel] & (k >= 1) & (k <= plen[sel] - 8)
                     & (k - 1 <= _STRING_WINDOW)).all():
                 return _fallback(seg, buf, wanted)

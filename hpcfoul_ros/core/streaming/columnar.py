@@ -272,8 +272,11 @@ def submit_chunk(tracker: Any, chunk: SampleColumns, start: int = 0,
                     dtype=np.intp)
     for q, j in enumerate(start_at.tolist()):
         s_idx[q] = SEASONS.index(season_from_stamp_ns(int(S[j])))
-    run = np.cumsum(starts) - 1  # index into start_at of each sample's run (-1: before)
-    season_after = s_idx[run]
+
+    def season_after(j: np.ndarray | int) -> np.ndarray:
+        """The tracker's auto season (index) after accepted sample(s) ``j``."""
+        return s_idx[np.searchsorted(start_at, j, side='right') - 1]
+
     # --- intervals: those that close with dt > 0 are the only ones that matter
     prev = np.empty(m, dtype=np.int64)
     if m:
@@ -304,7 +307,7 @@ def submit_chunk(tracker: Any, chunk: SampleColumns, start: int = 0,
         h_season = np.full(k.size, SEASONS.index(tracker.config.season), dtype=np.intp)
     else:
         auto0 = -1 if season0 is None else SEASONS.index(season0)
-        h_season = np.append(season_after, auto0)[kb]
+        h_season = np.where(kb >= 0, season_after(kb), auto0)
     live = (h_phase >= 0) & ~np.isnan(h_alt) & ~np.isnan(h_n1) & (h_season >= 0)
     if not live.all():
         k, h_ap, h_season, h_phase = k[live], h_ap[live], h_season[live], h_phase[live]
@@ -374,7 +377,7 @@ def submit_chunk(tracker: Any, chunk: SampleColumns, start: int = 0,
                 tracker.airport_topic = layer1.airports[int(ap_code[k])]
             tracker.last_stamp_ns = int(S[j])
             tracker._season_day = int(S[j]) // _NS_PER_DAY
-            tracker._season_auto = SEASONS[int(season_after[j])]
+            tracker._season_auto = SEASONS[int(season_after(j))]
             tracker.airborne_since_ns = airborne_since
             tracker._held_key = None
         done_acc, done_inc, done_gap, done_rej = max(done_acc, upto + 1), k_end, g_end, r_end
