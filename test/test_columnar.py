@@ -208,3 +208,12 @@ def test_check_bag_columns_counts_every_record():
 
     for name in SAMPLE_BAGS:
         assert check_bag_columns(BAGS / name) == check_bag(BAGS / name)
+
+
+def test_open_bag_then_columns_equals_its_samples():
+    from hpcfoul_ros.bag import flight_bag_columns, open_bag
+
+    for name in SAMPLE_BAGS:
+        want = [_key(x) for x in open_bag(BAGS / name).samples()]
+        chunks = flight_bag_columns(open_bag(BAGS / name, check=False))
+        assert [_key(c.sample(i)) for c in chunks for i in range(len(c))] == want

@@ -8,6 +8,8 @@ What lives here (one concern per module; only the names below are the API):
 - :mod:`.reader` -- :func:`open_bag` (-> :class:`FlightBag`), :func:`iter_bag_samples`,
   :func:`check_bag`, :func:`bag_topics` (the MCAP fast path; :mod:`.rosbags_reader`
   for sqlite3/file-compressed bags);
+- :mod:`.columns` -- :func:`iter_bag_columns`, :func:`flight_bag_columns`: each chunk's
+  samples as numpy columns for the columnar replay, :func:`check_bag_columns`;
 - :mod:`.salvage` -- ``open_bag(path, salvage=True)``: a cut-off MCAP up to its last
   complete, verifiable chunk, with a :class:`SalvageReport`;
 - :mod:`.raw` -- raw ``(topic, type, t, cdr)`` streams for ``bag_player``;
@@ -27,6 +29,7 @@ from __future__ import annotations
 
 from ..core.errors import BagError, BagOSError
 from .cdr import encode_float32, encode_float64, encode_string
+from .columns import check_bag_columns, flight_bag_columns, iter_bag_columns
 from .identity import ReplayCursor, bag_identity
 from .mcap_reader import McapFile, Segment
 from .raw import bag_topic_types, iter_raw_messages
@@ -55,10 +58,13 @@ __all__ = [
     'bag_identity',
     'bag_topic_types',
     'bag_topics',
+    'check_bag_columns',
     'check_bag',
     'encode_float32',
     'encode_float64',
     'encode_string',
+    'flight_bag_columns',
+    'iter_bag_columns',
     'iter_bag_samples',
     'iter_raw_messages',
     'jazzy_msgdef',

@@ -40,11 +40,11 @@ from ..core.streaming.columnar import TOPIC_CODES, SampleColumns
 from .cdr import KIND_FLOAT32, KIND_FLOAT64, KIND_STRING
 from .layout import resolve_bag
 from .mcap_reader import RECORD_HEADER, McapFile, Segment, count_records, read_segment
-from .reader import mcap_structures, segment_items
+from .reader import FlightBag, mcap_structures, segment_items
 from .rosbags_reader import rosbags_samples
 from .topics import DEFAULT_TOPIC_MAP, check_topics
 
-__all__ = ['check_bag_columns', 'iter_bag_columns', 'segment_columns']
+__all__ = ['check_bag_columns', 'flight_bag_columns', 'iter_bag_columns', 'segment_columns']
 
 _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_MESSAGE_INDEX = 0x03, 0x04, 0x05, 0x07
 _MIN_MESSAGE = 22            # channel id, sequence, log time, publish time [bytes]
@@ -371,6 +371,24 @@ def _rosbags_columns(samples: Iterator[tuple[str, int, object]]) -> Iterator[Sam
             batch = []
     if batch:
         yield SampleColumns.from_samples(batch, unsigned=True)
+
+
+def flight_bag_columns(flight_bag: FlightBag, *, check: bool = True,
+                       ) -> Iterator[SampleColumns]:
+    """Column chunks of a bag opened by :func:`~hpcfoul_ros.bag.reader.open_bag`.
+
+    Open it with ``check=False``: with ``check`` here, every chunk's framing (verified
+    on arrays, :func:`check_bag_columns`), CRC and the message count are checked before
+    the first chunk (a salvaged bag's kept chunks were verified by the salvage walk).
+    Its samples, concatenated, are exactly :meth:`FlightBag.samples`; use one or the
+    other, once.
+    """
+    if flight_bag.structures is None:
+        return _rosbags_columns(flight_bag.samples())
+    if check and flight_bag.salvage is None:
+        for mf in flight_bag.structures:
+            _check_file(mf)
+    return _file_columns(flight_bag.structures, flight_bag.wanted_by_file)
 
 
 def iter_bag_columns(path: str | os.PathLike[str], topic_map: Mapping[str, str] | None = None,

@@ -194,12 +194,20 @@ class FlightBag:
         The bag as given.
     salvage : SalvageReport or None
         With ``salvage=True``: what was recovered and what was lost; else None.
+    structures : list of McapFile or None
+        The MCAP files (None for a bag read through rosbags).
+    wanted_by_file : list of dict or None
+        Per file: channel id -> (logical topic, CDR kind) of the replayed topics.
     """
 
     def __init__(self, bag: BagFiles, samples: Iterator[tuple[str, int, object]],
-                 message_count: int | None, salvage: SalvageReport | None) -> None:
+                 message_count: int | None, salvage: SalvageReport | None,
+                 structures: list[McapFile] | None = None,
+                 wanted_by_file: list[dict[int, tuple[str, int]]] | None = None) -> None:
         self.path = bag.root
         self.salvage = salvage
+        self.structures = structures
+        self.wanted_by_file = wanted_by_file
         self._bag = bag
         self._samples = samples
         self._count = message_count
@@ -279,7 +287,8 @@ def open_bag(path: str | os.PathLike[str], topic_map: Mapping[str, str] | None =
         for mf in structures:
             check_framing(mf)
     count = None if report is None else report.messages_recovered
-    return FlightBag(bag, _mcap_samples(structures, per_file), count, report)
+    return FlightBag(bag, _mcap_samples(structures, per_file), count, report, structures,
+                     per_file)
 
 
 def iter_bag_samples(path: str | os.PathLike[str], topic_map: Mapping[str, str] | None = None,
