@@ -40,7 +40,7 @@ from ..core.streaming.columnar import TOPIC_CODES, SampleColumns
 from .cdr import KIND_FLOAT32, KIND_FLOAT64, KIND_STRING
 from .layout import resolve_bag
 from .mcap_reader import RECORD_HEADER, McapFile, Segment, count_records, read_segment
-from .reader import FlightBag, mcap_structures, segment_items
+from .reader import FlightBag, check_totals, mcap_structures, segment_items
 from .rosbags_reader import rosbags_samples
 from .topics import DEFAULT_TOPIC_MAP, check_topics
 
@@ -341,10 +341,7 @@ def _file_columns(structures: list[McapFile], wanted_by_file: list[dict[int, tup
     finally:
         for fh in handles.values():
             fh.close()
-    for mf, total in zip(structures, totals):
-        if mf.message_count is not None and total != mf.message_count:
-            raise BagError(f'bag {mf.path}: corrupt MCAP: {total} message records read, '
-                           f'its statistics say {mf.message_count}')
+    check_totals(structures, totals)
 
 
 def _check_file(mf: McapFile) -> int:

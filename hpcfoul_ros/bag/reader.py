@@ -176,6 +176,11 @@ def _mcap_samples(structures: list[McapFile], wanted_by_file: list[dict[int, tup
     finally:
         for fh in handles.values():
             fh.close()
+    check_totals(structures, totals)
+
+
+def check_totals(structures: list[McapFile], totals: list[int]) -> None:
+    """Raise :class:`BagError` if a file's message records read differ from its statistics."""
     for mf, total in zip(structures, totals):
         if mf.message_count is not None and total != mf.message_count:
             raise BagError(f'bag {mf.path}: corrupt MCAP: {total} message records read, '

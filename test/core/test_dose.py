@@ -39,23 +39,29 @@ def test_surrogate_anchored_at_table_engine_params():
     assert np.all(np.diff(w) < 0)
 
 
-def test_deck_reproduces_surrogate_on_its_grid_and_rejects_bad_files(tmp_path):
+def surrogate_deck(path, alts, machs, n1s, scale=1.0):
+    """A deck CSV on a grid, ``scale`` times the surrogate's flow at every point."""
     flow = SurrogateMassFlow(default_engine().mass_flow)
-    alts, machs, n1s = [0.0, 3000.0, 6000.0], [0.0, 0.4, 0.7], [20.0, 60.0, 100.0]
     lines = ['altitude_m,mach,n1_pct,total_flow_kg_s']
     for a in alts:
         for m in machs:
             for n in n1s:
-                lines.append(f'{a},{m},{n},{float(flow.total_flow_kg_s(a, m, n))!r}')
-    p = tmp_path / 'deck.csv'
-    p.write_text('\n'.join(lines) + '\n')
-    deck = DeckMassFlow(p)
+                lines.append(f'{a},{m},{n},{scale * float(flow.total_flow_kg_s(a, m, n))!r}')
+    path.write_text('\n'.join(lines) + '\n')
+    return path
+
+
+def test_deck_reproduces_surrogate_on_its_grid_and_rejects_bad_files(tmp_path):
+    flow = SurrogateMassFlow(default_engine().mass_flow)
+    deck = DeckMassFlow(surrogate_deck(tmp_path / 'deck.csv', [0.0, 3000.0, 6000.0],
+                                       [0.0, 0.4, 0.7], [20.0, 60.0, 100.0]))
     for a, m, n in [(0.0, 0.0, 20.0), (3000.0, 0.4, 60.0), (6000.0, 0.7, 100.0)]:
         assert_allclose(deck.total_flow_kg_s(a, m, n), flow.total_flow_kg_s(a, m, n), rtol=1e-12)
     bad = tmp_path / 'bad.csv'
     bad.write_text('altitude_m,mach,total_flow_kg_s\n0,0,1\n')
     with pytest.raises(HpcFoulError, match='missing column.*n1_pct'):
         DeckMassFlow(bad)
+    lines = (tmp_path / 'deck.csv').read_text().splitlines()
     bad.write_text('\n'.join(lines[:-1]) + '\n')
     with pytest.raises(HpcFoulError, match='full grid'):
         DeckMassFlow(bad)

@@ -25,6 +25,7 @@ from hpcfoul_ros.core.streaming.tracker import (
     validate_tracker_config,
 )
 from hpcfoul_ros.core.units import MG_PER_KG
+from test.core.test_dose import surrogate_deck
 
 ENGINE = default_engine()
 ENVS = default_environments()
@@ -133,15 +134,8 @@ def test_any_mass_flow_model_takes_the_vectorised_path(flow_kind, tmp_path):
     elif flow_kind == 'subclass':
         flow = ScaledSurrogate(ENGINE.mass_flow)
     else:
-        alt, mach, n1 = np.linspace(0, 12000, 7), np.linspace(0, 0.9, 4), np.linspace(0, 110, 6)
-        lines = ['altitude_m,mach,n1_pct,total_flow_kg_s']
-        for a in alt:
-            for m in mach:
-                for n in n1:
-                    lines.append(f'{a},{m},{n},{float(FLOW.total_flow_kg_s(a, m, n)) * 0.9}')
-        deck = tmp_path / 'deck.csv'
-        deck.write_text('\n'.join(lines) + '\n')
-        flow = DeckMassFlow(deck)
+        flow = DeckMassFlow(surrogate_deck(tmp_path / 'deck.csv', np.linspace(0, 12000, 7),
+                                           np.linspace(0, 0.9, 4), np.linspace(0, 110, 6), 0.9))
     s, stream = profile_stream()
     tr = EngineTracker(ENGINE, ENVS, PROFILE, flow, TrackerConfig(season='JJA'))
     feed(tr, stream)
