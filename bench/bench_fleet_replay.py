@@ -105,7 +105,8 @@ def dask_run(jobs: list[Any], workers: int, work: Path, bags_per_task: int) -> d
     out = work / f'out_{workers}w'
     shutil.rmtree(out, ignore_errors=True)
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
-                      scheduler_port=0, dashboard_address=None, silence_logs=40) as cluster, \
+                      scheduler_port=0, dashboard_address=f'{LOOPBACK}:0',
+                      silence_logs=40) as cluster, \
             Client(cluster) as client:
         client.run(warm_up, {})  # model configuration and imports before the clock
         warm = work / f'warm_{workers}w'  # the client's imports (pyarrow, tqdm ...) too

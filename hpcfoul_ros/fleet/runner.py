@@ -62,7 +62,11 @@ class FleetRun:
 
 
 def start_client(workers: int, threads_per_worker: int, scheduler: str | None) -> Any:
-    """A Dask client: an existing ``scheduler`` or a LocalCluster on the loopback."""
+    """A Dask client: an existing ``scheduler`` or a LocalCluster on the loopback.
+
+    Every socket of the LocalCluster (scheduler, its HTTP endpoint, nannies, workers)
+    listens on :data:`LOOPBACK`, on a free port.
+    """
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -72,7 +76,7 @@ def start_client(workers: int, threads_per_worker: int, scheduler: str | None) -
             raise HpcFoulError(f'--scheduler {scheduler}: cannot connect ({err})') from err
     cluster = LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker,
                            processes=True, host=LOOPBACK, scheduler_port=0,
-                           dashboard_address=None, silence_logs=40)
+                           dashboard_address=f'{LOOPBACK}:0', silence_logs=40)
     return Client(cluster)
 
 

@@ -74,8 +74,10 @@ def client():
     """A 2-worker LocalCluster on 127.0.0.1 (one thread each), shared by the in-process tests."""
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
-                           scheduler_port=0, dashboard_address=None, silence_logs=40)
+    from hpcfoul_ros.fleet.runner import LOOPBACK
+
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host=LOOPBACK,
+                           scheduler_port=0, dashboard_address=f'{LOOPBACK}:0', silence_logs=40)
     with Client(cluster) as c:
         yield c
     cluster.close()
