@@ -1,10 +1,15 @@
 """Crash-safe, versioned JSON state file of one engine (DESIGN.md s.5).
 
-Layout (version 1)::
+Layout (version 2)::
 
-    {"format": "hpcfoul_ros.state", "version": 1, "engine_id": "...",
+    {"format": "hpcfoul_ros.state", "version": 2, "engine_id": "...",
      "saved_unix_ns": 0, "tracker": {...EngineTracker.to_dict()...},
-     "replay": null | {...}, "sha256": "<hex>"}
+     "replay": null | {...}, "prognostics": null | {...}, "sha256": "<hex>"}
+
+Version 2 adds ``prognostics``: the fused estimate of the engine (the node's
+``measured_delta_eta`` input, DESIGN.md s.8), a mapping owned by
+``hpcfoul_ros.prognostics``. Version 1 files (no ``prognostics``) still load,
+with ``prognostics`` None; they are written back as version 2.
 
 ``sha256`` is the SHA-256 of the document's canonical JSON (sorted keys, compact,
 without the ``sha256`` key itself), so damage that still parses as JSON (a flipped
@@ -30,13 +35,15 @@ from typing import Any
 
 from ..errors import StateFileError, StateFileOSError
 
-__all__ = ['STATE_FORMAT', 'STATE_VERSION', 'StoredState', 'load_state', 'reset_state',
+__all__ = ['READABLE_VERSIONS', 'STATE_FORMAT', 'STATE_VERSION', 'StoredState', 'load_state',
+           'reset_state',
            'save_state']
 
 STATE_FORMAT = 'hpcfoul_ros.state'
-STATE_VERSION = 1
+STATE_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 _KEYS = frozenset({'format', 'version', 'engine_id', 'saved_unix_ns', 'tracker', 'replay',
-                   'sha256'})
+                   'prognostics', 'sha256'})
 
 
 @dataclass(frozen=True)
@@ -48,6 +55,8 @@ class StoredState:
     replay: dict[str, Any] | None
     saved_unix_ns: int
     path: Path
+    prognostics: dict[str, Any] | None = None
+    version: int = STATE_VERSION
 
 
 def _fsync_dir(directory: Path) -> None:
@@ -92,8 +101,9 @@ def _keep_backup(path: Path) -> None:
 
 
 def save_state(path: str | os.PathLike, engine_id: str, tracker: dict[str, Any],
-               replay: dict[str, Any] | None = None) -> Path:
-    """Write the state file atomically; the previous file is kept as ``<file>.bak``.
+               replay: dict[str, Any] | None = None,
+               prognostics: dict[str, Any] | None = None) -> Path:
+    """Write the state file (version 2) atomically; the previous file is kept as ``.bak``.
 
     Raises
     ------
@@ -104,7 +114,8 @@ def save_state(path: str | os.PathLike, engine_id: str, tracker: dict[str, Any],
     """
     p = Path(path)
     doc = {'format': STATE_FORMAT, 'version': STATE_VERSION, 'engine_id': str(engine_id),
-           'saved_unix_ns': time.time_ns(), 'tracker': tracker, 'replay': replay}
+           'saved_unix_ns': time.time_ns(), 'tracker': tracker, 'replay': replay,
+           'prognostics': prognostics}
     try:
         doc['sha256'] = _digest(doc)
         text = json.dumps(doc, allow_nan=True, separators=(',', ':'))
@@ -176,9 +187,12 @@ def load_state(path: str | os.PathLike, engine_id: str | None = None) -> StoredS
         raise StateFileError(f'state file {p}: checksum mismatch (the content was damaged '
                              f'after it was written){hint}')
     version = doc.get('version')
-    if version != STATE_VERSION:
+    if isinstance(version, bool) or version not in READABLE_VERSIONS:
         raise StateFileError(f'state file {p}: version {version!r} is not supported (expected '
-                             f'{STATE_VERSION}){hint}')
+                             f'one of {", ".join(map(str, READABLE_VERSIONS))}){hint}')
+    if version == 1 and 'prognostics' in doc:
+        raise StateFileError(f'state file {p}: prognostics: not a version 1 field (damaged or '
+                             f'written by another program){hint}')
     eid = doc.get('engine_id')
     if not isinstance(eid, str):
         raise StateFileError(f'state file {p}: engine_id: expected a string, got {eid!r}{hint}')
@@ -191,8 +205,12 @@ def load_state(path: str | os.PathLike, engine_id: str | None = None) -> StoredS
     replay = doc.get('replay')
     if replay is not None and not isinstance(replay, dict):
         raise StateFileError(f'state file {p}: replay: expected a mapping or null{hint}')
+    prog = doc.get('prognostics')
+    if prog is not None and not isinstance(prog, dict):
+        raise StateFileError(f'state file {p}: prognostics: expected a mapping or null{hint}')
     saved = doc.get('saved_unix_ns', 0)
-    return StoredState(eid, tracker, replay, saved if isinstance(saved, int) else 0, p)
+    return StoredState(eid, tracker, replay, saved if isinstance(saved, int) else 0, p, prog,
+                       int(version))
 
 
 def reset_state(path: str | os.PathLike) -> Path | None:
