@@ -13,6 +13,8 @@ import os
 from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
+import numpy as np
+
 from ..core.errors import BagOSError
 from .layout import BagFiles, resolve_bag
 from .mcap_reader import McapFile
@@ -130,12 +132,36 @@ class ReplayCursor:
             self.position += 1
             yield item
 
-    def record(self, complete: bool, last_stamp_ns: int | None) -> dict[str, Any]:
-        """The state file's ``replay`` record at the current position.
+    def skip_prefix(self, stamps_ns: Any) -> int:
+        """Pass a chunk of time-ordered samples; return how many leading ones are skipped.
+
+        The same rule as :meth:`samples` on a chunk's log times [ns] (non-decreasing, so
+        what is skipped is a prefix); afterwards :attr:`position` counts the whole chunk
+        (pass ``position`` to :meth:`record` for a point inside it).
+        """
+        stamps = np.asarray(stamps_ns)
+        n = int(stamps.size)
+        first = min(max(self.skip_count - self.position, 0), n)
+        until, before = self.skip_until_ns, self.skip_before_ns
+        if n and until is not None and (until >= 0 or stamps.dtype != np.uint64):
+            first = max(first, int(np.searchsorted(stamps, stamps.dtype.type(until),
+                                                   side='right')))
+        if n and before is not None and (before >= 0 or stamps.dtype != np.uint64):
+            first = max(first, int(np.searchsorted(stamps, stamps.dtype.type(before),
+                                                   side='left')))
+        self.position += n
+        self.skipped += first
+        return first
+
+    def record(self, complete: bool, last_stamp_ns: int | None,
+               position: int | None = None) -> dict[str, Any]:
+        """The state file's ``replay`` record at the current position (or ``position``).
 
         ``last_stamp_ns`` is the tracker's last sample time [ns] (kept for reference).
         """
         return {'bag': self.ident['path'], 'digest': self.ident['digest'],
                 'message_count': self.ident.get('message_count'),
-                'consumed': self.position, 'last_stamp_ns': last_stamp_ns,
+                'consumed': self.position if position is None else position,
+                'last_stamp_ns': last_stamp_ns,
                 'complete': bool(complete)}
+
