@@ -61,11 +61,13 @@ class FleetRun:
     seconds: float = 0.0
 
 
-def start_client(workers: int, threads_per_worker: int, scheduler: str | None) -> Any:
+def start_client(workers: int, threads_per_worker: int, scheduler: str | None,
+                 local_directory: str | os.PathLike[str] | None = None) -> Any:
     """A Dask client: an existing ``scheduler`` or a LocalCluster on the loopback.
 
     Every socket of the LocalCluster (scheduler, its HTTP endpoint, nannies, workers)
-    listens on :data:`LOOPBACK`, on a free port.
+    listens on :data:`LOOPBACK`, on a free port; its workers keep their scratch files
+    in ``local_directory`` (``OUT/.dask-scratch`` for ``fleet-replay``).
     """
     from distributed import Client, LocalCluster
 
@@ -76,7 +78,9 @@ def start_client(workers: int, threads_per_worker: int, scheduler: str | None) -
             raise HpcFoulError(f'--scheduler {scheduler}: cannot connect ({err})') from err
     cluster = LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker,
                            processes=True, host=LOOPBACK, scheduler_port=0,
-                           dashboard_address=f'{LOOPBACK}:0', silence_logs=40)
+                           dashboard_address=f'{LOOPBACK}:0', silence_logs=40,
+                           local_directory=None if local_directory is None
+                           else str(local_directory))
     return Client(cluster)
 
 
@@ -174,7 +178,8 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
         bar = tqdm(total=total, file=sys.stderr, unit='bag', desc='fleet-replay',
                    disable=not progress, mininterval=0.5, leave=False)
         if own_client and total:
-            client = start_client(workers, threads_per_worker, scheduler)
+            client = start_client(workers, threads_per_worker, scheduler,
+                                  out_dir / '.dask-scratch')
         if client is not None:
             run.scheduler = client.scheduler.address
             run.workers = len(client.scheduler_info()['workers'])

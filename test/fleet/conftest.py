@@ -70,14 +70,15 @@ def archive(tmp_path_factory) -> dict[str, Path]:
 
 
 @pytest.fixture(scope='session')
-def client():
+def client(tmp_path_factory):
     """A 2-worker LocalCluster on 127.0.0.1 (one thread each), shared by the in-process tests."""
     from distributed import Client, LocalCluster
 
     from hpcfoul_ros.fleet.runner import LOOPBACK
 
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host=LOOPBACK,
-                           scheduler_port=0, dashboard_address=f'{LOOPBACK}:0', silence_logs=40)
+                           scheduler_port=0, dashboard_address=f'{LOOPBACK}:0', silence_logs=40,
+                           local_directory=str(tmp_path_factory.mktemp('dask')))
     with Client(cluster) as c:
         yield c
     cluster.close()

@@ -172,5 +172,7 @@ def test_readers_see_committed_batches_while_replay_writes(tmp_path, archive, re
     ranked = json.loads(status[0].stdout)['engines']
     assert 1 <= len(ranked) <= 5
     assert _consistent_read(db)[0] == total
+    # the LocalCluster's worker scratch space is inside --out too
+    assert any((out / '.dask-scratch').iterdir())
     with Registry(db, readonly=True) as reg:
         assert {s: _flights(reg, s) for s in reg.serials()} == reference
