@@ -280,6 +280,9 @@ def main(argv: list[str] | None = None) -> int:
                                                                         '31')),
                     help='ROS_DOMAIN_ID of the node runs (default 31)')
     ap.add_argument('--no-node', action='store_true', help='skip the fouling_node runs')
+    ap.add_argument('--repeats', type=int, default=None,
+                    help='alternating repeats of the in-process paths, best kept (default 2, '
+                         'quick 3)')
     args = ap.parse_args(argv)
     n_big = args.flights or (20 if args.quick else 1500)
     n_small = args.small_flights or (2 if args.quick else 10)
@@ -289,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
     big = ensure_bag(work, n_big)
 
     # Same run, alternating, best of the repeats (the machine is shared).
-    repeats = 3 if args.quick else 2
+    repeats = args.repeats or (3 if args.quick else 2)
     best = dict.fromkeys(('raw', 'per_sample', 'columnar', 'replay'), float('inf'))
     n_raw = n_cols = 0
     out: dict[str, Any] = {}
