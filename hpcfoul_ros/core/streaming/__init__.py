@@ -1,6 +1,8 @@
 """Streaming: one engine followed sample by sample, and what keeps it across restarts.
 
-:mod:`.tracker` (held-signal dose integration, touchdown rule, rejections, resume),
+:mod:`.tracker` (held-signal dose integration, touchdown rule, rejections, resume) with
+:mod:`.settings` (its settings and input ranges), :mod:`.held_dose` (Layer 1 on batches of
+held intervals) and :mod:`.columnar` (a chunk of recorded samples applied at once),
 :mod:`.state_store` (versioned, checksummed, atomically written state files) and
 :mod:`.health` (diagnostic levels and messages as pure functions). The ROS node, the replay
 driver and the CLI sit on top of these; this package imports the chain and the drivers and

@@ -38,6 +38,7 @@ from ..chain.environment import SEASONS, season_from_stamp_ns
 from ..chain.flight_profile import AIRBORNE_PHASES, PHASES
 from ..drivers.model import FlightResult
 from .held_dose import PHASE_INDEX, accumulate_mg, add_phase_doses
+from .settings import INPUT_LIMITS, SEASON_AUTO
 
 __all__ = ['TOPIC_CODES', 'SampleColumns', 'submit_chunk']
 
@@ -52,8 +53,6 @@ _AIRBORNE = np.array([p in AIRBORNE_PHASES for p in PHASES])
 
 
 def _limits() -> tuple[np.ndarray, np.ndarray]:
-    from .tracker import INPUT_LIMITS
-
     low = np.full(8, np.inf)
     high = np.full(8, -np.inf)
     for c, name in ((_ALT, 'altitude'), (_N1, 'n1'), (_MACH, 'mach')):
@@ -260,7 +259,7 @@ def submit_chunk(tracker: Any, chunk: SampleColumns, start: int = 0,
     ap_code = np.where(C == _AIRPORT, airport_of[T], -1)
     prior = {_ALT: tracker.altitude_m, _N1: tracker.n1_pct, _MACH: tracker.mach}
     # --- season after each accepted sample (the tracker's auto season, cached per day)
-    fixed = tracker.config.season != 'auto'
+    fixed = tracker.config.season != SEASON_AUTO
     day0, season0 = tracker._season_day, tracker._season_auto
     day = S // _NS_PER_DAY
     starts = np.empty(m, dtype=bool)
