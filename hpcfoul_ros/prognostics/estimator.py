@@ -87,7 +87,8 @@ class EngineEstimator:
     def __init__(self, model: HpcFoulingPrognosticsModel, kind: str = 'ukf', *,
                  stator_kg: Any = None, rotor_kg: Any = None,
                  prior_log_sd: float = DEFAULT_PRIOR_LOG_SD, prior_log_mean: float = 0.0,
-                 n_particles: int = 1000, seed: int = 0, cycles: int = 0) -> None:
+                 n_particles: int = 1000, seed: int = 0, cycles: int = 0,
+                 moments: tuple[Any, Any] | None = None) -> None:
         self.model = model
         self.kind = check_choice('filter', kind, FILTERS)
         sd = check_range('prior_log_sd', prior_log_sd, 0.0, 5.0, low_inclusive=False)
@@ -95,6 +96,13 @@ class EngineEstimator:
         x0 = model.initial_state(stator_kg, rotor_kg, prior_log_mean)
         mean = np.asarray(x0.matrix, float)[:, 0]
         cov = np.diag([UKF_MASS_JITTER_KG ** 2] * len(MASS_STATES) + [sd ** 2])
+        if moments is not None:  # a stored posterior (mean (9,), covariance (9, 9))
+            mean = np.asarray(moments[0], float).reshape(-1)
+            cov = _sym(np.asarray(moments[1], float))
+            if mean.shape != (len(model.states),) or cov.shape != (mean.size,) * 2 \
+                    or not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
+                raise HpcFoulError('estimate moments: expected a finite mean of 9 values and '
+                                   'a 9x9 covariance')
         prior = MultivariateNormalDist(model.states, mean, cov)
         self.cycles = int(cycles)
         self.measurements = 0
@@ -140,6 +148,31 @@ class EngineEstimator:
                 self.filter.estimate(t, u, self.model.OutputContainer({'delta_eta': z}))
             self.measurements += 1
         self.cycles += 1
+
+    def update_only(self, measured_delta_eta: float, sigma: float | None = None) -> float:
+        """Update the UKF with a measurement of the current state (no prediction).
+
+        Used when a measurement arrives after its flight was already predicted (the
+        node's touchdown). Returns the normalised innovation y / sqrt(S) [-]: how many
+        sd the measurement is from the model's prediction (model spread and noise).
+        """
+        if self.kind != 'ukf':
+            raise HpcFoulError('update_only: only the ukf filter keeps moments to update')
+        z = check_range('delta_eta', measured_delta_eta, -1.0, 1.0)
+        sd = self._sigma if sigma is None else check_range('sigma', sigma, 0.0, 1.0,
+                                                           low_inclusive=False)
+        f = self.filter.filter
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')
+            f.sigmas_f = f.points_fn.sigma_points(f.x, _sym(f.P))
+            f.update(np.array([z]), R=np.array([[sd ** 2]]))
+        self.measurements += 1
+        return float(np.asarray(f.y).ravel()[0] / math.sqrt(float(np.asarray(f.S).ravel()[0])))
+
+    def moments(self) -> tuple[list[float], list[list[float]]]:
+        """UKF posterior mean (9,) and covariance (9, 9) as plain lists."""
+        f = self.filter.filter
+        return np.asarray(f.x, float).tolist(), _sym(f.P).tolist()
 
     def _predict(self, u: Any, t: float) -> None:
         m = self.model
