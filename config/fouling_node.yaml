@@ -3,8 +3,8 @@
 #   .venv/bin/fouling_node --ros-args --params-file config/fouling_node.yaml
 # Contract: DESIGN.md section 5. Floats must be written with a decimal point
 # (ROS parameters are typed). Read-only after start: engine_id, state_file,
-# reset_state, *_config, engine_deck, *_topic, input_qos_depth, bag, replay_rate,
-# record_output. The others can be changed at runtime (ros2 param set) and are
+# reset_state, *_config, engine_deck, dust_profile*, *_topic, input_qos_depth, bag,
+# bag_salvage, replay_rate, record_output. The others can be changed at runtime (ros2 param set) and are
 # validated: a rejection names the parameter and its valid range.
 fouling_node:
   ros__parameters:
@@ -28,6 +28,12 @@ fouling_node:
     environments_config: ''          # '' = shipped config/environments.yaml
     flight_profile_config: ''        # '' = shipped config/flight_profile.yaml (default Mach)
     engine_deck: ''                  # '' = mass-flow surrogate; else CSV deck
+    dust_profile: ''                 # user dust profile (CSV or CAMS-style NetCDF); '' = none
+    dust_profile_airport: ''         # airport it replaces or adds (required with dust_profile)
+    dust_profile_taxi_out_s: -1.0    # taxi-out [s] of that airport; < 0 = configured value
+    dust_profile_taxi_in_s: -1.0     # taxi-in [s]; < 0 = configured (a new airport needs both)
+    dust_profile_latitude_deg: .nan  # NetCDF grid point [deg]; .nan = not given
+    dust_profile_longitude_deg: .nan
     flight_phase_topic: flight_phase # std_msgs/String
     altitude_topic: altitude         # std_msgs/Float64, m above the airport
     n1_topic: n1                     # std_msgs/Float32, % of reference
@@ -35,6 +41,7 @@ fouling_node:
     airport_topic: airport           # std_msgs/String (optional; '' = not subscribed)
     input_qos_depth: 100             # best-effort keep-last depth of the inputs [1, 10000]
     bag: ''                          # replay this bag and exit; '' = live topics
+    bag_salvage: false               # true: replay a cut-off MCAP up to its last complete chunk
     replay_rate: 0.0                 # bag replay speed factor; 0 = as fast as possible
     record_output: ''                # record published diagnostics/numeric topics to a bag
     use_sim_time: false              # true: node clock from /clock

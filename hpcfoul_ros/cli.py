@@ -18,10 +18,7 @@ from typing import Any
 import numpy as np
 
 from .core.chain.dose import flight_dose
-from .core.chain.engine_flow import load_mass_flow
-from .core.chain.environment import SEASONS, load_environments
-from .core.chain.flight_profile import load_flight_profile
-from .core.chain.parameters import load_engine
+from .core.chain.environment import SEASONS
 from .core.chain.stacking import clean_and_asymptotic
 from .core.configio import csv_number, read_csv
 from .core.drivers.model import MG, ChainModel
@@ -33,9 +30,10 @@ from .core.drivers.scenarios import (
     validate_dose_sequence,
 )
 from .core.errors import HpcFoulError
+from .core.model_setup import ModelSetup, UserProfile
 from .jsonable import jsonable
 
-__all__ = ['main']
+__all__ = ['Context', 'main', 'profile_from_args']
 
 # Modules adding subcommands: each defines ``register(sub, common)`` that adds its
 # parsers with ``set_defaults(func=...)``; ``func(args)`` returns the JSON object.
@@ -44,25 +42,23 @@ PLUGIN_MODULES = ('hpcfoul_ros.cli_research', 'hpcfoul_ros.cli_bags', 'hpcfoul_r
                   'hpcfoul_ros.cli_flightdata')
 
 
-class Context:
-    """Configuration shared by the commands, loaded from the common options."""
+def profile_from_args(args: argparse.Namespace) -> UserProfile | None:
+    """The user dust profile named by ``--profile`` and its companion options, if any."""
+    if not getattr(args, 'profile', None):
+        return None
+    if not args.profile_airport:
+        raise HpcFoulError('--profile: also give --profile-airport CODE (the airport whose '
+                           'profile it replaces or adds)')
+    taxi = args.profile_taxi or (None, None)
+    loc = args.profile_location or (None, None)
+    return UserProfile(args.profile, args.profile_airport, taxi_out_s=taxi[0],
+                       taxi_in_s=taxi[1], latitude_deg=loc[0], longitude_deg=loc[1])
 
-    def __init__(self, args: argparse.Namespace) -> None:
-        self.engine = load_engine(args.engine)
-        self.environments = load_environments(args.environments)
-        if getattr(args, 'profile', None):  # a user's CSV / CAMS-style NetCDF profile
-            from .core.data.profile_io import environments_with_profile
-            if not args.profile_airport:
-                raise HpcFoulError('--profile: also give --profile-airport CODE (the airport '
-                                   'whose profile it replaces or adds)')
-            taxi = args.profile_taxi or (None, None)
-            loc = args.profile_location or (None, None)
-            self.environments = environments_with_profile(
-                self.environments, args.profile, args.profile_airport, taxi_out_s=taxi[0],
-                taxi_in_s=taxi[1], latitude=loc[0], longitude=loc[1])
-        self.profile = load_flight_profile(args.flight_profile)
-        self.flow = load_mass_flow(args.engine_deck, self.engine.mass_flow)
-        self.chain = ChainModel(self.engine)
+
+def Context(args: argparse.Namespace) -> ModelSetup:  # noqa: N802 - the commands' name for it
+    """The :class:`~hpcfoul_ros.core.model_setup.ModelSetup` of the common options."""
+    return ModelSetup.load(args.engine, args.environments, args.flight_profile,
+                           args.engine_deck, profile_from_args(args))
 
 
 def cmd_baseline(args: argparse.Namespace) -> dict[str, Any]:

@@ -1,8 +1,8 @@
 """``hpcfoul`` plugin: flight bags -- ``make-bag``, ``replay``, ``regen-sample-bags``.
 
 ``make-bag`` writes synthetic flights (:mod:`hpcfoul_ros.core.data.flight_synthesis`) to a
-rosbag2 bag; ``replay`` is the offline twin of the node's bag replay: the bag's
-samples (:func:`hpcfoul_ros.bag.iter_bag_samples`) go through the same
+rosbag2 bag; ``replay`` is the offline twin of the node's bag replay: the same replay driver
+(:mod:`hpcfoul_ros.replay`) feeds the bag's samples through the same
 :class:`~hpcfoul_ros.core.streaming.tracker.EngineTracker` as the live node, without a ROS
 graph, and the final state is printed with the keys of DESIGN.md s.5.
 """
@@ -18,13 +18,12 @@ from typing import Any
 from .bag import (
     DEFAULT_TOPIC_MAP,
     FlightBagWriter,
-    bag_identity,
-    iter_bag_samples,
     single_mcap,
 )
 from .core.chain.environment import SEASONS, season_from_stamp_ns
 from .core.data.flight_synthesis import FlightStreams, parse_start, synthesize_flights
 from .core.errors import HpcFoulError
+from .replay import replay_bag, summary
 
 __all__ = ['SAMPLE_BAGS', 'register', 'replay_bag', 'write_flight_bag']
 
@@ -150,54 +149,6 @@ def _topic_map(args: argparse.Namespace) -> dict[str, str]:
     return out
 
 
-def replay_bag(bag: str | Path, ctx: Any, config: Any, topic_map: dict[str, str] | None,
-               state: dict | None = None, replay: dict | None = None,
-               checkpoint: Any = None) -> Any:
-    """Feed a bag through a new :class:`EngineTracker`; return the tracker.
-
-    When resuming (``state`` given) the samples already applied are skipped by the
-    rule of :class:`hpcfoul_ros.bag.ReplayCursor` (the same bag as the state's
-    ``replay`` record: by count; otherwise: those stamped at or before the state's
-    last sample), so an interrupted replay continues where it stopped and an absorbed
-    bag adds nothing. Their number is left in ``tracker.skipped_samples`` and the
-    final ``replay`` record in ``tracker.replay_record``. ``checkpoint(tracker,
-    record)``, if given, is called after every touchdown (the node's rule).
-    """
-    from .bag import ReplayCursor
-    from .core.streaming.tracker import EngineTracker
-
-    samples = iter_bag_samples(bag, topic_map)  # whole bag checked before the first sample
-    tracker = EngineTracker(ctx.engine, ctx.environments, ctx.profile, ctx.flow, config,
-                            state=state)
-    cursor = ReplayCursor(bag_identity(bag), replay, tracker.last_stamp_ns)
-    submit = tracker.submit
-    for topic, stamp, value in cursor.samples(samples):
-        if submit(topic, stamp, value) is not None and checkpoint is not None:
-            checkpoint(tracker, cursor.record(False, tracker.last_stamp_ns))
-    tracker.skipped_samples = cursor.skipped
-    tracker.replay_record = cursor.record(True, tracker.last_stamp_ns)
-    return tracker
-
-
-def tracker_summary(tracker: Any) -> dict[str, Any]:
-    """The DESIGN.md s.5 keys of ``hpcfoul replay`` from a tracker."""
-    res = tracker.result()
-    stages = [{'stage': j + 1, 'stator_mg_per_blade': res.stator_mg[j],
-               'rotor_mg_per_blade': res.rotor_mg[j], 'f': res.f[j], 'd': res.d[j]}
-              for j in range(len(res.f))]
-    return {'cycles': tracker.model.state.cycles, 'eta_hpc': res.eta_hpc,
-            'delta_eta': res.delta_eta, 'd_overall': res.d_overall, 'stages': stages,
-            'rejected_samples': tracker.rejected_samples,
-            'last_rejection': tracker.last_rejection, 'gaps': tracker.gaps,
-            'samples': tracker.samples,
-            'skipped_samples': getattr(tracker, 'skipped_samples', 0),
-            'flights': [{'cycle': f['cycle'], 'dose_mg': f['dose_mg'],
-                         'touchdown_ns': f['touchdown_ns'], 'airport': f.get('airport'),
-                         'season': f.get('season')} for f in tracker.flights],
-            'in_flight_dose_mg': tracker.flight_dose_mg,
-            'last_flight_dose_mg': tracker.last_flight_dose_mg}
-
-
 def cmd_replay(args: argparse.Namespace) -> dict[str, Any]:
     from .cli import Context
     from .core.streaming.state_store import load_state, save_state
@@ -208,8 +159,6 @@ def cmd_replay(args: argparse.Namespace) -> dict[str, Any]:
                            f'{", ".join(SEASONS)}')
     ctx = Context(args)
     topic_map = _topic_map(args)
-    # The bag is checked (structure, topics, types) before any state is read or written.
-    ident = bag_identity(args.bag)
     kw: dict[str, Any] = {'season': args.season}
     if args.airport:
         kw['airport'] = args.airport
@@ -231,10 +180,14 @@ def cmd_replay(args: argparse.Namespace) -> dict[str, Any]:
 
     tracker = replay_bag(args.bag, ctx, config, topic_map,
                          stored.tracker if stored is not None else None,
-                         stored.replay if stored is not None else None, checkpoint=save)
-    out = tracker_summary(tracker)
-    out['bag'] = {'path': ident['path'], 'digest': ident['digest'],
-                  'message_count': ident['message_count']}
+                         stored.replay if stored is not None else None, checkpoint=save,
+                         salvage=args.salvage)
+    out = summary(tracker)
+    rec = tracker.replay_record
+    out['bag'] = {'path': rec['bag'], 'digest': rec['digest'],
+                  'message_count': rec['message_count']}
+    if args.salvage:
+        out['salvage'] = tracker.salvage.to_dict()
     if args.state_file:
         save_state(args.state_file, engine_id or 'engine_1', tracker.to_dict(),
                    tracker.replay_record)
@@ -244,6 +197,8 @@ def cmd_replay(args: argparse.Namespace) -> dict[str, Any]:
         print(f'{args.bag}: {out["cycles"]} cycles, eta_HPC {out["eta_hpc"]:.5f}, delta_eta '
               f'{out["delta_eta"]:.6f}, d_overall {out["d_overall"]:.4f}, rejected samples '
               f'{out["rejected_samples"]}')
+        if args.salvage:
+            print(f'  {tracker.salvage.summary()}')
         for f in out['flights']:
             print(f'  cycle {f["cycle"]}: {f["dose_mg"]:.1f} mg, touchdown '
                   f'{_iso(f["touchdown_ns"])}')
@@ -287,6 +242,10 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     p.set_defaults(func=cmd_replay)
     p.add_argument('bag', nargs='?', help='rosbag2 directory or .mcap file (or --table FILE)')
     p.add_argument('--state-file', help="resume from / save to the node's state file")
+    p.add_argument('--salvage', action='store_true',
+                   help='replay a cut-off MCAP recording (no footer/summary, e.g. after a '
+                        'power loss) up to its last complete, verifiable chunk; the JSON '
+                        'key salvage says what was recovered and lost')
     p.add_argument('--engine-id', default=None,
                    help='engine id of a new state file (default engine_1, as the node); '
                         'an existing file of another engine is refused')

@@ -146,8 +146,8 @@ def cmd_import(args: argparse.Namespace) -> dict[str, Any]:
 def cmd_replay_table(args: argparse.Namespace) -> dict[str, Any]:
     """``hpcfoul replay --table FILE``: the file's samples through the replay tracker."""
     from .cli import Context
-    from .cli_bags import tracker_summary
     from .core.streaming.tracker import EngineTracker, TrackerConfig
+    from .replay import ReplayDriver, summary
 
     if args.bag:
         raise HpcFoulError('replay: give a BAG or --table FILE, not both')
@@ -162,10 +162,8 @@ def cmd_replay_table(args: argparse.Namespace) -> dict[str, Any]:
         kw['min_airborne_s'] = args.min_airborne
     tracker = EngineTracker(ctx.engine, ctx.environments, ctx.profile, ctx.flow,
                             TrackerConfig(**kw))
-    submit = tracker.submit
-    for topic, stamp, value in series.streams().messages():
-        submit(topic, stamp, value)
-    out = tracker_summary(tracker)
+    ReplayDriver(tracker, None).run(series.streams().messages())  # the one replay driver
+    out = summary(tracker)
     out.update({'table': str(args.table), 'format': args.format,
                 'n1_estimated': series.n1_estimated, 'mach_estimated': series.mach_estimated,
                 'phases_detected': series.phases_detected, 'airport': series.airports[0],

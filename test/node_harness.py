@@ -181,7 +181,9 @@ class Probe:
                 self._lock.wait(min(left, 0.1))
 
     def samples(self, hardware_id: str) -> int:
-        st = self.diagnostics.get((hardware_id, 'fouling_node: flight dose'))
+        # status names carry the node's namespace (DESIGN.md s.5): match the task part
+        st = next((v for (hw, name), v in list(self.diagnostics.items())
+                   if hw == hardware_id and name.endswith(': flight dose')), None)
         return -1 if st is None else int(st['values']['samples'])
 
     def lockstep(self, hardware_id: str, per_step: int = 4, base: int = 0,

@@ -223,7 +223,7 @@ def test_open_bag_then_columns_equals_its_samples():
 def test_cursor_skip_prefix_is_the_per_sample_rule(seed):
     # ReplayCursor.skip_prefix on chunks == ReplayCursor.samples on the same samples
     # (same bag by count, another bag by time; DESIGN.md s.5 resume rule).
-    from hpcfoul_ros.bag import ReplayCursor
+    from hpcfoul_ros.replay import ReplayCursor
 
     rnd = random.Random(seed)
     stamps = sorted(rnd.randrange(0, 50) * 10**9 for _ in range(200))

@@ -50,8 +50,19 @@ REPO = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.timeout(deadline(75))
 
 
-def stage(j: int) -> str:
-    return f'fouling_node: stage {j} deposition'
+def stage(j: int, namespace: str = '') -> str:
+    return f'{prefix(namespace)}: stage {j} deposition'
+
+
+def prefix(namespace: str = '') -> str:
+    """Status name prefix of a node in ``namespace`` (DESIGN.md s.5: no leading slash)."""
+    ns = namespace.strip('/')
+    return f'{ns}/fouling_node' if ns else 'fouling_node'
+
+
+def names(namespace: str = '') -> tuple[str, str]:
+    """(HPC efficiency, flight dose) status names of a node in ``namespace``."""
+    return f'{prefix(namespace)}: HPC efficiency', f'{prefix(namespace)}: flight dose'
 
 
 def base_params(tmp_path: Path, engine_id: str = 'eng_a', **extra) -> dict:
@@ -138,7 +149,8 @@ def start(probe, nodes, tmp_path, domain, params, namespace='', hw='eng_a'):
     node = NodeProcess(tmp_path, domain, params, namespace=namespace, tag=hw)
     nodes.append(node)
     try:
-        probe.wait_diag(lambda: probe.status(hw, DOSE), 40, f'{hw} diagnostics')
+        dose = names(namespace)[1]
+        probe.wait_diag(lambda: probe.status(hw, dose), 40, f'{hw} diagnostics')
     except AssertionError:
         raise AssertionError(f'node did not come up:\n{node.log()}') from None
     return node
@@ -298,25 +310,41 @@ def test_two_namespaced_nodes_no_crosstalk_reliable_and_best_effort(graph, tmp_p
     from rclpy.qos import qos_profile_sensor_data
 
     probe, nodes, domain = graph
+    eff1, dose1 = names('/eng1')
+    eff2, dose2 = names('/eng2')
     start(probe, nodes, tmp_path, domain, base_params(tmp_path, 'E1'), '/eng1', hw='E1')
     start(probe, nodes, tmp_path, domain,
           base_params(tmp_path, 'E2', season='auto', airport='PEK'), '/eng2', hw='E2')
+    start(probe, nodes, tmp_path, domain, base_params(tmp_path, 'E0'), '', hw='E0')
     f1 = short_flight(DEFAULT_START_NS)
     drive(probe, f1, hw='E1', namespace='/eng1')  # default reliable publishers
-    assert probe.value('E1', EFF, 'cycles') == '1'
-    assert probe.samples('E2') == 0 and probe.value('E2', EFF, 'cycles') == '0'
+    assert probe.value('E1', eff1, 'cycles') == '1'
+    assert probe.samples('E2') == 0 and probe.value('E2', eff2, 'cycles') == '0'
     f2 = short_flight(DEFAULT_START_NS + 10**12)[:50]
     drive(probe, f2, hw='E2', namespace='/eng2', qos=qos_profile_sensor_data)  # best effort
     assert probe.samples('E1') == 4 * len(f1)  # eng1 heard none of eng2's samples
-    assert probe.value('E1', DOSE, 'airport') == 'RAK'
-    assert probe.value('E2', DOSE, 'airport') == 'PEK'
-    assert_allclose(num(probe, 'E2', DOSE, 'flight_dose_mg'),
+    assert probe.samples('E0') == 0  # nor did the un-namespaced node
+    assert probe.value('E1', dose1, 'airport') == 'RAK'
+    assert probe.value('E2', dose2, 'airport') == 'PEK'
+    assert_allclose(num(probe, 'E2', dose2, 'flight_dose_mg'),
                     core_tracker(f2, airport='PEK', season='auto').flight_dose_mg, rtol=1e-9)
-    assert_allclose(num(probe, 'E1', DOSE, 'last_flight_dose_mg'),
+    assert_allclose(num(probe, 'E1', dose1, 'last_flight_dose_mg'),
                     core_tracker(f1).last_flight_dose_mg, rtol=1e-9)
-    for hw in ('E1', 'E2'):
-        for name in (EFF, DOSE, stage(1), stage(4)):
+    for hw, ns in (('E1', '/eng1'), ('E2', '/eng2'), ('E0', '')):
+        for name in (*names(ns), stage(1, ns), stage(4, ns)):
             assert probe.status(hw, name) is not None  # own hardware_id on every status
+    # DESIGN.md s.5 / ros/diagnostics issue 318: in everything /diagnostics carried, each
+    # status name belongs to exactly one hardware_id (the aggregator keys by name).
+    with probe._lock:
+        seen = list(probe.diagnostics)
+    by_name: dict[str, set[str]] = {}
+    for hw, name in seen:
+        by_name.setdefault(name, set()).add(hw)
+    assert len(by_name) == 3 * 6  # 3 nodes x (efficiency, 4 stages, flight dose)
+    assert all(len(hws) == 1 for hws in by_name.values()), by_name
+    assert {next(iter(by_name[names(ns)[0]])) for ns in ('/eng1', '/eng2', '')} == \
+        {'E1', 'E2', 'E0'}
+    assert 'fouling_node: HPC efficiency' in by_name  # un-namespaced: unchanged
     assert (tmp_path / 'E1.json').exists() and (tmp_path / 'E2.json').exists()
 
 
@@ -405,7 +433,7 @@ def test_sim_time_50x_gives_the_real_time_dose(graph, tmp_path):
     for hw, ns, rate in (('eng_a', '', 50.0), ('eng_rt', '/rt', 1.0)):
         start(probe, nodes, tmp_path, domain, base_params(tmp_path, hw), ns, hw=hw)
         drive(probe, seg, hw=hw, namespace=ns, rate=rate)
-        assert_allclose(num(probe, hw, DOSE, 'flight_dose_mg'), want, rtol=1e-9)
+        assert_allclose(num(probe, hw, names(ns)[1], 'flight_dose_mg'), want, rtol=1e-9)
         # the node's clock is the /clock it was driven with (the wall is months later)
         assert probe.stamps[hw] == seg[-1].stamp_ns
 

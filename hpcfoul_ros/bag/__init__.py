@@ -13,7 +13,8 @@ What lives here (one concern per module; only the names below are the API):
 - :mod:`.salvage` -- ``open_bag(path, salvage=True)``: a cut-off MCAP up to its last
   complete, verifiable chunk, with a :class:`SalvageReport`;
 - :mod:`.raw` -- raw ``(topic, type, t, cdr)`` streams for ``bag_player``;
-- :mod:`.identity` -- :func:`bag_identity`, :class:`ReplayCursor` (resume rule);
+- :mod:`.identity` -- :func:`bag_identity` (the resume rule using it is
+  :class:`hpcfoul_ros.replay.ReplayCursor`);
 - :mod:`.writer` -- :class:`FlightBagWriter`, :func:`single_mcap`, Jazzy definitions;
 - :mod:`.recorder` -- :class:`OutputRecorder` (the node's ``record:=``).
 
@@ -30,7 +31,7 @@ from __future__ import annotations
 from ..core.errors import BagError, BagOSError
 from .cdr import encode_float32, encode_float64, encode_string
 from .columns import check_bag_columns, flight_bag_columns, iter_bag_columns
-from .identity import ReplayCursor, bag_identity
+from .identity import bag_identity
 from .mcap_reader import McapFile, Segment
 from .raw import bag_topic_types, iter_raw_messages
 from .reader import FlightBag, bag_topics, check_bag, iter_bag_samples, open_bag
@@ -52,7 +53,6 @@ __all__ = [
     'FlightBagWriter',
     'McapFile',
     'OutputRecorder',
-    'ReplayCursor',
     'SalvageReport',
     'Segment',
     'bag_identity',

@@ -1,0 +1,178 @@
+"""One setup object: the model configuration built once, from files or node parameters.
+
+:class:`ModelSetup` holds what every face of the product needs to run the paper's chain
+for one engine type (DESIGN.md s.7): the engine parameters (Tables depcap, chi,
+cleanbaseline), the airport environments (dust profiles, taxi times), the flight profile
+(Table flight_profile), the mass-flow model (surrogate or user deck) and, optionally, a
+user dust profile that replaces or adds one airport. The ``hpcfoul`` CLI
+(:func:`hpcfoul_ros.cli.Context`), the ROS node and the replay driver all build it with
+:meth:`ModelSetup.load` (or :meth:`ModelSetup.from_parameters`, the node's parameter
+names) and share it; nothing else loads these files.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+from .chain.engine_flow import MassFlowModel, load_mass_flow
+from .chain.environment import EnvironmentSet, load_environments
+from .chain.flight_profile import FlightProfile, load_flight_profile
+from .chain.parameters import EngineParameters, load_engine
+from .drivers.model import ChainModel
+from .errors import HpcFoulError, check_range
+
+__all__ = ['PROFILE_PARAMETERS', 'ModelSetup', 'UserProfile', 'user_profile_from_parameters']
+
+#: Node parameter -> (default, "not given" rule) of the user dust profile options. The
+#: CLI's ``--profile``, ``--profile-airport``, ``--profile-taxi OUT IN`` and
+#: ``--profile-location LAT LON`` carry the same values.
+PROFILE_PARAMETERS: dict[str, Any] = {
+    'dust_profile': '',
+    'dust_profile_airport': '',
+    'dust_profile_taxi_out_s': -1.0,
+    'dust_profile_taxi_in_s': -1.0,
+    'dust_profile_latitude_deg': math.nan,
+    'dust_profile_longitude_deg': math.nan,
+}
+_TAXI_MAX_S = 86400.0
+
+
+@dataclass(frozen=True)
+class UserProfile:
+    """A user's dust profile for one airport (CSV or CAMS-style NetCDF).
+
+    Attributes
+    ----------
+    path : str
+        CSV ``height_m,season,concentration_ug_m3`` or a CAMS-style NetCDF file.
+    airport : str
+        Airport code whose profile it replaces (or, with both taxi times, adds).
+    taxi_out_s, taxi_in_s : float or None
+        Taxi times [s]; None keeps the airport's configured ones (required for a new
+        airport).
+    latitude_deg, longitude_deg : float or None
+        Airport position [deg] picking the NetCDF grid point.
+    """
+
+    path: str
+    airport: str
+    taxi_out_s: float | None = None
+    taxi_in_s: float | None = None
+    latitude_deg: float | None = None
+    longitude_deg: float | None = None
+
+    def validated(self) -> UserProfile:
+        """``self`` if every field is in range, else :class:`HpcFoulError` naming it."""
+        if not isinstance(self.airport, str) or not self.airport.strip():
+            raise HpcFoulError('dust_profile_airport: required with a dust profile (the '
+                               'airport code whose profile it replaces or adds), got '
+                               f'{self.airport!r}')
+        for name, value in (('taxi_out_s', self.taxi_out_s), ('taxi_in_s', self.taxi_in_s)):
+            if value is not None:
+                check_range(f'dust_profile_{name}', value, 0.0, _TAXI_MAX_S)
+        if (self.latitude_deg is None) != (self.longitude_deg is None):
+            raise HpcFoulError('dust_profile_latitude_deg/longitude_deg: give both or neither')
+        if self.latitude_deg is not None:
+            check_range('dust_profile_latitude_deg', self.latitude_deg, -90.0, 90.0)
+            check_range('dust_profile_longitude_deg', self.longitude_deg, -180.0, 180.0)
+        return self
+
+    def apply(self, environments: EnvironmentSet) -> EnvironmentSet:
+        """``environments`` with this profile's airport replaced or added."""
+        from .data.profile_io import environments_with_profile
+
+        return environments_with_profile(
+            environments, self.path, self.airport, taxi_out_s=self.taxi_out_s,
+            taxi_in_s=self.taxi_in_s, latitude=self.latitude_deg, longitude=self.longitude_deg)
+
+
+def _unset_negative(value: Any) -> Any:
+    return None if isinstance(value, (int, float)) and not isinstance(value, bool) \
+        and value < 0 else value
+
+
+def _unset_nan(value: Any) -> Any:
+    return None if isinstance(value, float) and math.isnan(value) else value
+
+
+def user_profile_from_parameters(p: Mapping[str, Any]) -> UserProfile | None:
+    """The :class:`UserProfile` named by the node parameters of :data:`PROFILE_PARAMETERS`.
+
+    ``dust_profile`` '' = none. Taxi times: a negative value (default -1) = not given,
+    else [0, 86400] s. Position: NaN (default) = not given, else latitude [-90, 90] and
+    longitude [-180, 180] deg. Raises :class:`HpcFoulError` naming the parameter and its
+    valid range.
+    """
+    path = p.get('dust_profile', '')
+    if not isinstance(path, str):
+        raise HpcFoulError(f'dust_profile: expected a file path or \'\', got {path!r}')
+    if not path:
+        stray = [k for k in ('dust_profile_airport',) if p.get(k)]
+        if stray:
+            raise HpcFoulError(f'{stray[0]}: only used with dust_profile (a profile file), '
+                               "which is ''")
+        return None
+    return UserProfile(
+        path=path, airport=p.get('dust_profile_airport', ''),
+        taxi_out_s=_unset_negative(p.get('dust_profile_taxi_out_s', -1.0)),
+        taxi_in_s=_unset_negative(p.get('dust_profile_taxi_in_s', -1.0)),
+        latitude_deg=_unset_nan(p.get('dust_profile_latitude_deg', math.nan)),
+        longitude_deg=_unset_nan(p.get('dust_profile_longitude_deg', math.nan)),
+    ).validated()
+
+
+@dataclass(frozen=True)
+class ModelSetup:
+    """Engine, environments, flight profile, mass-flow model (+ user profile), built once.
+
+    Attributes
+    ----------
+    engine : EngineParameters
+        Engine parameter set (paper Tables depcap, chi, cleanbaseline).
+    environments : EnvironmentSet
+        Airports with their dust profiles and taxi times, the user profile applied.
+    profile : FlightProfile
+        Flight profile (paper Table flight_profile).
+    flow : MassFlowModel
+        Total mass flow model (surrogate or user deck), DESIGN.md s.3.
+    user_profile : UserProfile or None
+        The user dust profile applied to ``environments``, if any.
+    """
+
+    engine: EngineParameters
+    environments: EnvironmentSet
+    profile: FlightProfile
+    flow: MassFlowModel
+    user_profile: UserProfile | None = None
+
+    @classmethod
+    def load(cls, engine: str | Path | None = None, environments: str | Path | None = None,
+             flight_profile: str | Path | None = None, engine_deck: str | Path | None = None,
+             user_profile: UserProfile | None = None) -> ModelSetup:
+        """Load every part from its file (``None`` or '' = the shipped configuration)."""
+        eng = load_engine(engine or None)
+        envs = load_environments(environments or None)
+        if user_profile is not None:
+            envs = user_profile.validated().apply(envs)
+        return cls(engine=eng, environments=envs,
+                   profile=load_flight_profile(flight_profile or None),
+                   flow=load_mass_flow(engine_deck or None, eng.mass_flow),
+                   user_profile=user_profile)
+
+    @classmethod
+    def from_parameters(cls, p: Mapping[str, Any]) -> ModelSetup:
+        """Build from the node's parameters (``engine_config``, ``environments_config``,
+        ``flight_profile_config``, ``engine_deck`` and :data:`PROFILE_PARAMETERS`)."""
+        return cls.load(p.get('engine_config'), p.get('environments_config'),
+                        p.get('flight_profile_config'), p.get('engine_deck'),
+                        user_profile_from_parameters(p))
+
+    @cached_property
+    def chain(self) -> ChainModel:
+        """Layers 2-4 of :attr:`engine` (built on first use)."""
+        return ChainModel(self.engine)

@@ -1,0 +1,113 @@
+"""``fouling_node -p bag:=PATH``: a bag through the one replay driver, published as it goes.
+
+:class:`BagReplayNode` shares everything but the inputs with the live node
+(:class:`hpcfoul_ros.node.EngineNode`: parameters, setup, state file, publishing,
+services) and feeds the bag to :class:`hpcfoul_ros.replay.ReplayDriver`, the driver of
+``hpcfoul replay``: messages in log-time order through the same tracker, the state file
+checkpointed at every touchdown together with the replay position (crash-safe and
+idempotent: a replay killed at any point and run again ends in the state of one
+uninterrupted replay; replaying an absorbed bag adds only what is new).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from .core.errors import HpcFoulError
+from .node import EngineNode
+from .replay import ReplayDriver
+
+__all__ = ['BagReplayNode']
+
+
+class BagReplayNode(EngineNode):
+    """Replay the ``bag`` parameter through the replay driver; see the module docstring."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.bag: str = self.params['bag']
+        self.replay_rate: float = self.params['replay_rate']
+        self.salvage_requested: bool = self.params['bag_salvage']
+        self.salvage = None  # SalvageReport of a salvaged replay
+
+    def input_ages(self) -> tuple[float | None, float | None]:
+        # Bag time is not wall time: inputs are never stale during a replay.
+        return (0.0 if self.tracker.samples else None), None
+
+    def topic_map(self) -> dict[str, str]:
+        """Bag topic name -> logical input, from the topic-name parameters."""
+        out: dict[str, str] = {}
+        for logical, name in self.topic_names.items():
+            if not name:
+                continue
+            out[self.resolve_topic_name(name)] = logical
+            out.setdefault('/' + name.lstrip('/'), logical)
+        return out
+
+    def run(self) -> None:
+        """Replay ``bag``, publishing as it goes; the final state is saved.
+
+        Raises
+        ------
+        HpcFoulError
+            Unreadable bag (checked in full before the first sample, so the state file
+            is then left untouched) or the final save failed.
+        """
+        from .bag import open_bag
+
+        # whole bag checked first (every chunk): no state change if corrupt
+        flight_bag = open_bag(self.bag, self.topic_map(), salvage=self.salvage_requested)
+        self.salvage = flight_bag.salvage
+        tracker = self.tracker
+        cycles0 = tracker.model.state.cycles
+        period_ns = int(self.diagnostics_period_s * 1e9)
+        paced = self.replay_rate > 0.0
+        next_diag: list[int] = []
+        origin: list[float] = []
+        rejected = [tracker.rejected_samples]
+
+        def pace(stamp_ns: int) -> None:
+            if not origin:
+                origin[:] = [time.monotonic(), stamp_ns]
+            delay = origin[0] + (stamp_ns - origin[1]) * 1e-9 / self.replay_rate \
+                - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+
+        def after(stamp_ns: int, touched: bool) -> None:
+            # Periodic diagnostics between touchdowns: every diagnostics_period_s of bag
+            # time when paced (replay_rate > 0); as fast as possible, every
+            # diagnostics_period_s of wall time (a per-bag-second publish would cost 90 %
+            # of the replay, bench/bench_replay.py).
+            if tracker.rejected_samples != rejected[0]:
+                rejected[0] = tracker.rejected_samples
+                self.get_logger().warning(
+                    f'rejected input sample ({rejected[0]} so far): {tracker.last_rejection}',
+                    throttle_duration_sec=5.0)
+            clock = stamp_ns if paced else time.monotonic_ns()
+            if not next_diag:
+                next_diag.append(clock + period_ns)
+            elif clock >= next_diag[0] and not touched:
+                self.publish_state(stamp_ns)
+                next_diag[0] = clock + period_ns
+
+        def checkpoint(record: dict) -> None:
+            # state + position in one atomic write; a failure is retried next touchdown
+            self.replay_info = record
+            self.checkpoint()
+
+        driver = ReplayDriver(tracker, flight_bag.identity(), self.replay_info,
+                              checkpoint=checkpoint,
+                              on_touchdown=lambda _res, stamp: self.publish_state(stamp),
+                              after=after, pace=pace if paced else None)
+        outcome = driver.run(flight_bag.samples())
+        self.replay_info = outcome.record
+        self.publish_state(outcome.last_stamp_ns)
+        if not self.checkpoint():
+            raise HpcFoulError(f'state file {self.state_path}: final save failed: '
+                               f'{self._save_error}')
+        self.get_logger().info(
+            f'replayed {self.bag}: {tracker.model.state.cycles - cycles0} new cycles, '
+            f'{outcome.skipped} samples skipped as already applied, '
+            f'{tracker.rejected_samples} rejected samples')
