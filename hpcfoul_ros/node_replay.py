@@ -15,10 +15,25 @@ import time
 from typing import Any
 
 from .core.errors import HpcFoulError
+from .core.streaming.health import WARN, combine
 from .node import EngineNode
 from .replay import ReplayDriver
 
-__all__ = ['BagReplayNode']
+__all__ = ['BagReplayNode', 'salvage_message']
+
+
+def salvage_message(report: Any) -> str:
+    """The WARN sentence of a salvaged replay: what was recovered, what was lost."""
+    if report.span_ns is None:
+        span = 'no messages'
+    else:
+        span = (f'log time {report.span_ns[0]}..{report.span_ns[1]} ns, '
+                f'{(report.span_ns[1] - report.span_ns[0]) * 1e-9:.0f} s')
+    lost = f'lost {report.bytes_lost} bytes'
+    if report.lost_from_log_time_ns is not None:
+        lost += f' from log time {report.lost_from_log_time_ns} ns'
+    return (f'salvaged cut-off bag: recovered {report.messages_recovered} messages in '
+            f'{report.chunks_recovered} chunks ({span}); {lost} ({report.reason})')
 
 
 class BagReplayNode(EngineNode):
@@ -34,6 +49,26 @@ class BagReplayNode(EngineNode):
     def input_ages(self) -> tuple[float | None, float | None]:
         # Bag time is not wall time: inputs are never stale during a replay.
         return (0.0 if self.tracker.samples else None), None
+
+    def assess(self) -> tuple[Any, Any]:
+        eff, inp = super().assess()
+        rep = self.salvage
+        if rep is None or rep.complete:
+            return eff, inp
+        return eff, combine([(inp.level, inp.message), (WARN, salvage_message(rep))])
+
+    def dose_extra(self) -> list[tuple[str, Any]]:
+        rep = self.salvage
+        if rep is None:
+            return []
+        first, last = rep.span_ns if rep.span_ns is not None else (None, None)
+        return [('salvage_complete', rep.complete),
+                ('salvage_messages_recovered', rep.messages_recovered),
+                ('salvage_chunks_recovered', rep.chunks_recovered),
+                ('salvage_first_log_time_ns', first), ('salvage_last_log_time_ns', last),
+                ('salvage_bytes_lost', rep.bytes_lost),
+                ('salvage_lost_from_log_time_ns', rep.lost_from_log_time_ns),
+                ('salvage_reason', rep.reason or '')]
 
     def topic_map(self) -> dict[str, str]:
         """Bag topic name -> logical input, from the topic-name parameters."""
@@ -59,6 +94,8 @@ class BagReplayNode(EngineNode):
         # whole bag checked first (every chunk): no state change if corrupt
         flight_bag = open_bag(self.bag, self.topic_map(), salvage=self.salvage_requested)
         self.salvage = flight_bag.salvage
+        if self.salvage is not None and not self.salvage.complete:
+            self.get_logger().warning(salvage_message(self.salvage))
         tracker = self.tracker
         cycles0 = tracker.model.state.cycles
         period_ns = int(self.diagnostics_period_s * 1e9)

@@ -187,8 +187,10 @@ class ReplayCursor:
         if tail is not None:
             if stamp < tail:
                 return True
-            if stamp == tail and self._tail[1] < self.tail_skip:
-                return True
+            if stamp == tail:
+                seen = self._tail[1] if self._tail[0] == tail else 0
+                if seen < self.tail_skip:
+                    return True
             self.tail_stamp_ns = None  # past the absorbed prefix
         return False
 

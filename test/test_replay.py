@@ -201,3 +201,81 @@ def test_bag_player_raw_stream_is_the_bag(rak_bag):
     assert bag_topic_types(rak_bag) == STD_TYPES
     raw = [(topic, t) for topic, _typ, t, _data in iter_raw_messages(rak_bag)]
     assert raw == [(topic, t) for topic, t, _v in iter_bag_samples(rak_bag)]
+
+
+def _recorded_diagnostics(out: Path) -> list:
+    with AnyReader([out], default_typestore=TS) as reader:
+        conns = [c for c in reader.connections if c.topic == '/diagnostics']
+        return [reader.deserialize(raw, c.msgtype) for c, _t, raw in reader.messages(conns)]
+
+
+def test_node_bag_salvage_warns_what_was_recovered_and_lost(tmp_path):
+    # issue 14 item 4: a cut-off MCAP (no footer/summary) is refused without bag_salvage;
+    # with it, replayed to its last complete chunk, the flight dose status WARN says what
+    # was recovered and lost, and the state equals `hpcfoul replay --salvage`.
+    from hpcfoul_ros.bag import open_bag
+    from test.test_replay_driver import mcap_bag
+
+    full = mcap_bag(tmp_path / 'full.mcap', list(streams(2).messages()))
+    data = full.read_bytes()
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(data[:len(data) // 2 + 123])
+    state = tmp_path / 'node.json'
+    res = node_replay(cut, state, 22)
+    assert res.returncode == 2 and 'truncated MCAP' in res.stderr
+    assert not state.exists()
+    out = tmp_path / 'output'
+    res = node_replay(cut, state, 22, bag_salvage=True, record_output=str(out))
+    assert res.returncode == 0, res.stderr + res.stdout
+    report = open_bag(cut, salvage=True).salvage
+    assert not report.complete and report.messages_recovered > 0
+    diags = _recorded_diagnostics(out)
+    assert diags
+    for msg in diags:  # known before the first sample: every publish carries it
+        dose = next(s for s in msg.status if s.name == 'fouling_node: flight dose')
+        assert int(dose.level) == 1, dose.message  # WARN
+        assert (f'salvaged cut-off bag: recovered {report.messages_recovered} messages'
+                in dose.message)
+        values = {kv.key: kv.value for kv in dose.values}
+        assert values['salvage_messages_recovered'] == str(report.messages_recovered)
+        assert values['salvage_bytes_lost'] == str(report.bytes_lost)
+        assert values['salvage_last_log_time_ns'] == str(report.span_ns[1])
+    rep = offline_replay(cut, tmp_path / 'cli.json', '--salvage')
+    assert rep['salvage']['messages_recovered'] == report.messages_recovered
+    assert tracker_of(state)['engine_state'] == tracker_of(tmp_path / 'cli.json')['engine_state']
+    # the whole recording afterwards: the salvaged flights are not counted twice
+    res = node_replay(full, state, 22)
+    assert res.returncode == 0, res.stderr
+    whole = offline_replay(full, tmp_path / 'whole.json')
+    assert tracker_of(state)['engine_state']['cycles'] == whole['cycles'] == 2
+    assert ([f['touchdown_ns'] for f in tracker_of(state)['flights']]
+            == [f['touchdown_ns'] for f in whole['flights']])
+
+
+def test_node_user_dust_profile_parameters(tmp_path, rak_bag):
+    # issue 10 item 5: the node takes the CLI's user-data options as parameters, through
+    # the one setup object, and refuses bad ones naming the valid range.
+    from test.node_harness import run_node
+
+    csv_path = tmp_path / 'rak_flat.csv'
+    csv_path.write_text('height_m,season,concentration_ug_m3\n0,all,30\n6000,all,30\n')
+    profile = {'dust_profile': str(csv_path), 'dust_profile_airport': 'RAK'}
+    res = node_replay(rak_bag, tmp_path / 'node.json', 23, **profile)
+    assert res.returncode == 0, res.stderr
+    cli = offline_replay(rak_bag, tmp_path / 'cli.json', '--profile', str(csv_path),
+                         '--profile-airport', 'RAK')
+    default = offline_replay(rak_bag, tmp_path / 'default.json')
+    node = tracker_of(tmp_path / 'node.json')
+    assert node['engine_state'] == tracker_of(tmp_path / 'cli.json')['engine_state']
+    assert node['flights'][0]['dose_mg'] == cli['flights'][0]['dose_mg']
+    assert cli['flights'][0]['dose_mg'] != default['flights'][0]['dose_mg']  # applied
+    bad = [({'dust_profile_latitude_deg': 95.0, 'dust_profile_longitude_deg': 0.0},
+            'dust_profile_latitude_deg', '[-90, 90]'),
+           ({'dust_profile_taxi_out_s': 90000.0}, 'dust_profile_taxi_out_s', '[0, 86400]'),
+           ({'dust_profile_airport': ''}, 'dust_profile_airport', 'required'),
+           ({'dust_profile_airport': 'NEW'}, 'NEW', 'taxi')]
+    for extra, name, why in bad:
+        r = run_node(23, {'state_file': str(tmp_path / 'bad.json'), **profile, **extra})
+        assert r.returncode == 2, r.stderr
+        assert name in r.stderr and why in r.stderr, r.stderr
+    assert not (tmp_path / 'bad.json').exists()
