@@ -89,10 +89,12 @@ class BagReplayNode(EngineNode):
             Unreadable bag (checked in full before the first sample, so the state file
             is then left untouched) or the final save failed.
         """
-        from .bag import open_bag
+        from .bag import flight_bag_columns, open_bag
 
+        flight_bag = open_bag(self.bag, self.topic_map(), check=False,
+                              salvage=self.salvage_requested)
         # whole bag checked first (every chunk): no state change if corrupt
-        flight_bag = open_bag(self.bag, self.topic_map(), salvage=self.salvage_requested)
+        chunks = flight_bag_columns(flight_bag)
         self.salvage = flight_bag.salvage
         if self.salvage is not None and not self.salvage.complete:
             self.get_logger().warning(salvage_message(self.salvage))
@@ -138,7 +140,10 @@ class BagReplayNode(EngineNode):
                               checkpoint=checkpoint,
                               on_touchdown=lambda _res, stamp: self.publish_state(stamp),
                               after=after, pace=pace if paced else None)
-        outcome = driver.run(flight_bag.samples())
+        if paced:  # sample by sample, each at its time
+            outcome = driver.run(s for chunk in chunks for s in chunk.samples())
+        else:  # columnar: a chunk at a time, diagnostics between chunks
+            outcome = driver.run_chunks(chunks)
         self.replay_info = outcome.record
         self.publish_state(outcome.last_stamp_ns)
         if not self.checkpoint():

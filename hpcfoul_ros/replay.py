@@ -427,15 +427,18 @@ def replay_bag(bag: str | Path, setup: Any, config: Any, topic_map: Mapping[str,
     ``replay_outcome`` (:class:`ReplayOutcome`, per-flight results) and ``salvage``
     (:class:`hpcfoul_ros.bag.SalvageReport` or None) set.
     """
-    from .bag import open_bag
+    from .bag import flight_bag_columns, open_bag
     from .core.streaming.tracker import EngineTracker
 
-    flight_bag = open_bag(bag, topic_map, salvage=salvage)  # checked before the first sample
+    flight_bag = open_bag(bag, topic_map, check=False, salvage=salvage)
+    # columnar replay: every chunk checked here, before the first one is applied; then one
+    # MCAP chunk at a time as numpy columns through EngineTracker.submit_chunk
+    chunks = flight_bag_columns(flight_bag)
     tracker = EngineTracker(setup.engine, setup.environments, setup.profile, setup.flow,
                             config, state=state)
     save = None if checkpoint is None else (lambda record: checkpoint(tracker, record))
     outcome = ReplayDriver(tracker, flight_bag.identity(), replay,
-                           checkpoint=save).run(flight_bag.samples())
+                           checkpoint=save).run_chunks(chunks)
     tracker.skipped_samples = outcome.skipped
     tracker.replay_record = outcome.record
     tracker.replay_outcome = outcome

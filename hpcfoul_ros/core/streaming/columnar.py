@@ -105,6 +105,11 @@ class SampleColumns:
         return [text[t] if t >= 0 else v
                 for v, t in zip(self.number.tolist(), self.text_index.tolist())]
 
+    def samples(self) -> Iterator[tuple[str, int, Any]]:
+        """The samples as ``(topic, stamp_ns, value)``, in order (the per-sample form)."""
+        for i in range(len(self)):
+            yield self.sample(i)
+
     def sample(self, i: int) -> tuple[str, int, Any]:
         """Sample ``i`` as ``(topic, stamp_ns, value)``."""
         t = int(self.text_index[i])
