@@ -21,15 +21,12 @@ from .core.chain.environment import SEASONS
 from .core.data.flight_series import DEFAULT_RADIUS_KM, FlightSeries, build_series, series_doses
 from .core.data.trajectory import adsb_trajectories, parse_column_map, table_trajectory
 from .core.errors import HpcFoulError
-from .flight_files import PARQUET_SUFFIXES, read_columns
+from .flight_files import PARQUET_SUFFIXES, bag_custom_data, bag_marks, read_columns
 
 __all__ = ['load_series', 'register', 'series_summary']
 
 FORMATS = ('adsb', 'table')
 TRAJECTORY_SUFFIXES = ('.csv', *PARQUET_SUFFIXES)
-#: ``metadata.yaml`` ``custom_data`` keys of an imported bag: where each signal came from.
-CUSTOM_KEYS = {'n1': 'hpcfoul_ros.n1', 'mach': 'hpcfoul_ros.mach',
-               'flight_phase': 'hpcfoul_ros.flight_phase', 'source': 'hpcfoul_ros.source'}
 
 
 def load_series(path: str | Path, ctx: Any, *, fmt: str = 'adsb', airport: str | None = None,
@@ -89,35 +86,6 @@ def _pending(series: FlightSeries) -> bool:
 
 
 # ------------------------------------------------------------------- import
-def bag_custom_data(series: FlightSeries, source: str) -> dict[str, str]:
-    """The ``custom_data`` an imported bag carries (how N1, Mach and phase were obtained)."""
-    est = 'estimated: flight-profile schedule (config/flight_profile.yaml)'
-    return {CUSTOM_KEYS['n1']: est if series.n1_estimated else 'recorded',
-            CUSTOM_KEYS['mach']: ('estimated: flight profile or CAS' if series.mach_estimated
-                                  else 'recorded'),
-            CUSTOM_KEYS['flight_phase']: ('detected: docs/flightdata.md rules'
-                                          if series.phases_detected else 'recorded'),
-            CUSTOM_KEYS['source']: f'{source} ({series.icao24})'}
-
-
-def bag_marks(bag: str | Path) -> dict[str, Any]:
-    """``n1_estimated``/``mach_estimated``/``phases_detected`` of an imported bag ({} if none)."""
-    from .bag.layout import resolve_bag
-
-    try:
-        meta = resolve_bag(bag).metadata or {}
-    except (HpcFoulError, OSError):
-        return {}
-    custom = meta.get('custom_data') or {}
-    if not isinstance(custom, dict) or CUSTOM_KEYS['n1'] not in custom:
-        return {}
-    return {'n1_estimated': str(custom[CUSTOM_KEYS['n1']]).startswith('estimated'),
-            'mach_estimated': str(custom.get(CUSTOM_KEYS['mach'], '')).startswith('estimated'),
-            'phases_detected': str(custom.get(CUSTOM_KEYS['flight_phase'], '')).startswith(
-                'detected'),
-            'source': custom.get(CUSTOM_KEYS['source'])}
-
-
 def cmd_import(args: argparse.Namespace) -> dict[str, Any]:
     from .cli import Context
     from .cli_bags import write_flight_bag

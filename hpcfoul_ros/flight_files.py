@@ -1,10 +1,14 @@
-"""Flight-data files <-> columns: CSV (stdlib) and Parquet (pyarrow), no interpretation.
+"""Flight-data files <-> columns (CSV, Parquet), and the provenance an imported bag carries.
 
 :func:`read_columns` hands a file's columns to :mod:`hpcfoul_ros.core.data.trajectory`,
 which does all parsing, units and validation: CSV cells stay strings (an empty cell is a
 missing value); Parquet columns become numpy arrays (numbers as float with NaN for
 nulls, booleans as float 1/0/NaN, time stamps as ``datetime64[ns]`` UTC) or lists of
 strings. :func:`write_columns` writes such columns back (fixtures, tests).
+
+An imported bag records in its ``metadata.yaml`` ``custom_data`` (:data:`CUSTOM_KEYS`) how
+N1, Mach and the phase were obtained (:func:`bag_custom_data`); :func:`bag_marks` reads
+that back, so ``hpcfoul replay BAG`` and the node's bag replay say when N1 was estimated.
 """
 
 from __future__ import annotations
@@ -18,9 +22,13 @@ import numpy as np
 
 from .core.errors import HpcFoulError
 
-__all__ = ['PARQUET_SUFFIXES', 'read_columns', 'write_columns']
+__all__ = ['CUSTOM_KEYS', 'PARQUET_SUFFIXES', 'bag_custom_data', 'bag_marks', 'read_columns',
+           'write_columns']
 
 PARQUET_SUFFIXES = ('.parquet', '.pq')
+#: ``metadata.yaml`` ``custom_data`` keys of an imported bag: where each signal came from.
+CUSTOM_KEYS = {'n1': 'hpcfoul_ros.n1', 'mach': 'hpcfoul_ros.mach',
+               'flight_phase': 'hpcfoul_ros.flight_phase', 'source': 'hpcfoul_ros.source'}
 
 
 def _is_parquet(path: Path) -> bool:
@@ -119,3 +127,33 @@ def write_columns(columns: Mapping[str, Any], path: str | Path) -> Path:
         for row in zip(*(columns[n] for n in names)):
             w.writerow(row)
     return p
+
+
+def bag_custom_data(series: Any, source: str) -> dict[str, str]:
+    """The ``custom_data`` of a bag imported from a
+    :class:`~hpcfoul_ros.core.data.flight_series.FlightSeries` read from file ``source``."""
+    est = 'estimated: flight-profile schedule (config/flight_profile.yaml)'
+    return {CUSTOM_KEYS['n1']: est if series.n1_estimated else 'recorded',
+            CUSTOM_KEYS['mach']: ('estimated: flight profile or CAS' if series.mach_estimated
+                                  else 'recorded'),
+            CUSTOM_KEYS['flight_phase']: ('detected: docs/flightdata.md rules'
+                                          if series.phases_detected else 'recorded'),
+            CUSTOM_KEYS['source']: f'{source} ({series.icao24})'}
+
+
+def bag_marks(bag: str | Path) -> dict[str, Any]:
+    """``n1_estimated``/``mach_estimated``/``phases_detected`` of an imported bag ({} if none)."""
+    from .bag.layout import resolve_bag
+
+    try:
+        meta = resolve_bag(bag).metadata or {}
+    except (HpcFoulError, OSError):
+        return {}
+    custom = meta.get('custom_data') or {}
+    if not isinstance(custom, dict) or CUSTOM_KEYS['n1'] not in custom:
+        return {}
+    return {'n1_estimated': str(custom[CUSTOM_KEYS['n1']]).startswith('estimated'),
+            'mach_estimated': str(custom.get(CUSTOM_KEYS['mach'], '')).startswith('estimated'),
+            'phases_detected': str(custom.get(CUSTOM_KEYS['flight_phase'], '')).startswith(
+                'detected'),
+            'source': custom.get(CUSTOM_KEYS['source'])}

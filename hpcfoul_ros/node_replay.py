@@ -45,6 +45,7 @@ class BagReplayNode(EngineNode):
         self.replay_rate: float = self.params['replay_rate']
         self.salvage_requested: bool = self.params['bag_salvage']
         self.salvage = None  # SalvageReport of a salvaged replay
+        self.provenance: dict[str, Any] = {}  # an imported bag's n1_estimated, ...
 
     def input_ages(self) -> tuple[float | None, float | None]:
         # Bag time is not wall time: inputs are never stale during a replay.
@@ -58,11 +59,13 @@ class BagReplayNode(EngineNode):
         return eff, combine([(inp.level, inp.message), (WARN, salvage_message(rep))])
 
     def dose_extra(self) -> list[tuple[str, Any]]:
+        marks = [(k, self.provenance[k]) for k in ('n1_estimated', 'phases_detected')
+                 if k in self.provenance]  # hpcfoul import (docs/flightdata.md)
         rep = self.salvage
         if rep is None:
-            return []
+            return marks
         first, last = rep.span_ns if rep.span_ns is not None else (None, None)
-        return [('salvage_complete', rep.complete),
+        return [*marks, ('salvage_complete', rep.complete),
                 ('salvage_messages_recovered', rep.messages_recovered),
                 ('salvage_chunks_recovered', rep.chunks_recovered),
                 ('salvage_first_log_time_ns', first), ('salvage_last_log_time_ns', last),
@@ -90,12 +93,14 @@ class BagReplayNode(EngineNode):
             is then left untouched) or the final save failed.
         """
         from .bag import flight_bag_columns, open_bag
+        from .flight_files import bag_marks
 
         flight_bag = open_bag(self.bag, self.topic_map(), check=False,
                               salvage=self.salvage_requested)
         # whole bag checked first (every chunk): no state change if corrupt
         chunks = flight_bag_columns(flight_bag)
         self.salvage = flight_bag.salvage
+        self.provenance = bag_marks(self.bag)
         if self.salvage is not None and not self.salvage.complete:
             self.get_logger().warning(salvage_message(self.salvage))
         tracker = self.tracker

@@ -182,3 +182,38 @@ def test_adsb_parquet_with_timestamp_type_equals_csv(capsys, tmp_path):
     a = run(capsys, 'dose', '--trajectory', ADSB)
     b = run(capsys, 'dose', '--trajectory', tmp_path / 'a.parquet')
     assert a['dose_mg'] == b['dose_mg'] and len(a['dose_mg']) == 2
+
+
+def test_node_bag_replay_diagnostics_say_n1_estimated(capsys, tmp_path):
+    """The node replaying an imported ADS-B bag: every flight-dose status says
+    n1_estimated true (and phases_detected), its cycles equal `dose --trajectory`.
+    ROS domain 71 (this file's range 71-79), loopback only."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from test.node_harness import ros_env
+
+    run(capsys, 'import', ADSB, '--out', tmp_path / 'bag')
+    out, state = tmp_path / 'output', tmp_path / 'state.json'
+    cmd = [str(Path(sys.executable).parent / 'fouling_node'), '--ros-args',
+           '-p', f'bag:={tmp_path / "bag"}', '-p', f'state_file:={state}',
+           '-p', f'record_output:={out}']
+    res = subprocess.run(cmd, env=ros_env(71), capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr + res.stdout
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    with AnyReader([out], default_typestore=ts) as reader:
+        conns = [c for c in reader.connections if c.topic == '/diagnostics']
+        msgs = [reader.deserialize(raw, c.msgtype) for c, _t, raw in reader.messages(conns)]
+    doses = [s for m in msgs for s in m.status if s.name == 'fouling_node: flight dose']
+    assert doses
+    for status in doses:
+        values = {kv.key: kv.value for kv in status.values}
+        assert values['n1_estimated'] == 'true' and values['phases_detected'] == 'true'
+    tracker = json.loads(state.read_text())['tracker']
+    dose = run(capsys, 'dose', '--trajectory', ADSB)
+    np.testing.assert_allclose([f['dose_mg'] for f in tracker['flights']], dose['dose_mg'],
+                               rtol=BAG_RTOL)
