@@ -34,8 +34,10 @@ from hpcfoul_ros.core.chain.environment import SEASONS, load_environments
 from hpcfoul_ros.core.chain.flight_profile import load_flight_profile
 from hpcfoul_ros.core.chain.parameters import EngineParameters, default_engine
 from hpcfoul_ros.core.drivers.fleet import Fleet
-from hpcfoul_ros.core.drivers.model import MG, ChainModel
+from hpcfoul_ros.core.drivers.model import ChainModel, FlightResult, HpcFoulingModel
 from hpcfoul_ros.core.drivers.scenarios import season_doses_mg
+from hpcfoul_ros.core.errors import check_range
+from hpcfoul_ros.core.units import MG_PER_KG
 
 TARGET_RATIO = 100.0  # issue 6
 TARGET_RATE = 5e6  # engine-flights per second, issue 6
@@ -136,6 +138,135 @@ def baseline_run(k: dict[str, Any], doses_kg: list[list[float]],
 
 
 # --------------------------------------------------------------------------------------
+# FROZEN BASELINE for the single-engine line (E = 1): HpcFoulingModel.advance as it was
+# before the one kernel (main at ea5eabc, 2026-12-15): deposition_step on (E, 4) arrays,
+# then ChainModel.performance (fprogress, bridge, chi, fouled, stack), then FlightResult.
+# A copy kept only here, as the speed baseline; nothing else may use it.
+# --------------------------------------------------------------------------------------
+class FrozenSingleEngine:
+    """The pre-kernel ``HpcFoulingModel.advance``, call for call (state as lists)."""
+
+    def __init__(self, engine: EngineParameters) -> None:
+        dep = engine.deposition
+        self.engine = engine
+        self.ns = np.asarray(dep.stator_count, dtype=float)
+        self.nr = np.asarray(dep.rotor_count, dtype=float)
+        self.ms_inf, self.mr_inf = dep.stator_saturation_kg, dep.rotor_saturation_kg
+        self.m_model = dep.model_saturation_kg
+        self.kernel_scale = self.ns * dep.deposition_constant_kg
+        self.gamma_rs = dep.rotor_stator_ratio
+        self.stator_kg = [0.0] * 4
+        self.rotor_kg = [0.0] * 4
+        self.cycles = 0
+        self.inlet_dose_kg = self.exit_dose_kg = 0.0
+        self._perf_cache: tuple[Any, ...] | None = None
+        eta = self._stack_eta(np.array([[0.0] * 4, [1.0] * 4]))
+        self.eta_clean, self.delta_eta_inf = float(eta[0]), float(eta[1] - eta[0])
+
+    def _deposition_step(self, stator_kg, rotor_kg, dose_kg):  # old deposition_step
+        new_s, new_r = np.empty_like(stator_kg), np.empty_like(rotor_kg)
+        cap_s, cap_r = np.empty_like(stator_kg), np.empty_like(rotor_kg)
+        c = np.asarray(dose_kg, dtype=float).copy()
+        for j in range(stator_kg.shape[-1]):
+            ns, m_s, ms_inf = self.ns[j], stator_kg[..., j], self.ms_inf[j]
+            d_s = np.clip(ns * (ms_inf - m_s) * -np.expm1(-c / self.kernel_scale[j]), 0.0, c)
+            m_s_new = m_s + d_s / ns
+            c -= d_s
+            nr, m_r = self.nr[j], rotor_kg[..., j]
+            capped = np.minimum(self.gamma_rs * m_s_new, self.mr_inf[j])
+            d_r = np.clip(nr * (capped - m_r), 0.0, c)
+            c -= d_r
+            new_s[..., j] = m_s_new
+            new_r[..., j] = m_r + d_r / nr
+            cap_s[..., j] = d_s
+            cap_r[..., j] = d_r
+        return new_s, new_r, cap_s, cap_r, c
+
+    def _stack_eta(self, d):  # old correction_factors + fouled_coefficients + stack
+        det, base = self.engine.deterioration, self.engine.stacking
+        d = np.asarray(d, dtype=float)
+        k = d.shape[-1]
+        chi_eta = np.ones(d.shape[:-1] + (det.chi_eta_inf.size,))
+        chi_zeta = np.ones_like(chi_eta)
+        chi_eta[..., :k] = 1.0 + (det.chi_eta_inf[:k] - 1.0) * d
+        chi_zeta[..., :k] = 1.0 + (det.chi_zeta_inf[:k] - 1.0) * d
+        eta0, zeta0 = np.asarray(base.eta0), np.asarray(base.zeta0)
+        c_eta, c_zeta = 1.0 / eta0, 2.0 / zeta0
+        eta_n = c_eta - (c_eta - 1.0) * chi_eta
+        zeta_n = c_zeta - (c_zeta - 1.0) * chi_zeta
+        zeta, psi = zeta0 * zeta_n, base.psi0 * zeta_n * eta_n
+        cp = base.cp_j_kg_k
+        ex = base.gamma_a / (base.gamma_a - 1.0)
+        half_u2 = 0.5 * np.asarray(base.blade_speed_m_s) ** 2
+        t25 = base.t25_k
+        dh = zeta * half_u2
+        dt = dh / cp
+        t_in = t25 + np.cumsum(dt, axis=-1) - dt
+        pr = (1.0 + psi * half_u2 / (cp * t_in)) ** ex
+        return cp * t25 * np.expm1(np.log(pr).sum(axis=-1) / ex) / dh.sum(axis=-1)
+
+    def _performance(self):  # old HpcFoulingModel.performance (cached) over ChainModel's
+        key = (tuple(self.stator_kg), tuple(self.rotor_kg))
+        cached = self._perf_cache
+        if cached is None or cached[0] != key:
+            s = np.asarray([self.stator_kg], float)
+            r = np.asarray([self.rotor_kg], float)
+            f = np.clip((self.ns * s + self.nr * r) / self.m_model, 0.0, 1.0)
+            d = np.power(f, self.engine.bridge.exponent)
+            eta = self._stack_eta(d)
+            delta = eta - self.eta_clean
+            cached = (key, (f[0], d[0], eta[0], delta[0], (delta / self.delta_eta_inf)[0]))
+            self._perf_cache = cached
+        f, d, eta, delta, d_overall = cached[1]
+        return f.copy(), d.copy(), eta, delta, d_overall
+
+    def advance(self, dose_kg: float) -> FlightResult:
+        dose_kg = check_range('dose_kg', dose_kg, 0.0)
+        s = np.asarray([self.stator_kg], float)
+        r = np.asarray([self.rotor_kg], float)
+        new_s, new_r, _, _, c = self._deposition_step(s, r, np.array([dose_kg]))
+        self.stator_kg = new_s[0].tolist()
+        self.rotor_kg = new_r[0].tolist()
+        self.cycles += 1
+        self.inlet_dose_kg += dose_kg
+        self.exit_dose_kg += float(c[0])
+        f, d, eta, delta, d_overall = self._performance()
+        return FlightResult(self.cycles, dose_kg, float(c[0]), tuple(self.stator_kg),
+                            tuple(self.rotor_kg), tuple(map(float, f)), tuple(map(float, d)),
+                            float(eta), float(delta), float(d_overall))
+
+
+def single_engine_line(engine: EngineParameters, doses_kg: np.ndarray,
+                       rounds: int) -> dict[str, Any]:
+    """E = 1 (the node's touchdown): frozen pre-kernel advance vs HpcFoulingModel.advance.
+
+    Both apply the same flights; rounds alternate the two so machine load hits both alike;
+    the best round of each is kept. Masses must agree bit for bit, eta to 1e-12.
+    """
+    seq = [float(x) for x in doses_kg]
+    best = {'frozen': math.inf, 'kernel': math.inf}
+    results: dict[str, list[FlightResult]] = {}
+    for _ in range(rounds):
+        for name in ('frozen', 'kernel'):
+            model = FrozenSingleEngine(engine) if name == 'frozen' else HpcFoulingModel(engine)
+            t = time.perf_counter()
+            rows = [model.advance(x) for x in seq]
+            best[name] = min(best[name], time.perf_counter() - t)
+            results[name] = rows
+    old, new = results['frozen'], results['kernel']
+    same_mass = all(a.stator_kg == b.stator_kg and a.rotor_kg == b.rotor_kg
+                    for a, b in zip(old, new))
+    eta_rel = max(abs(a.eta_hpc - b.eta_hpc) / a.eta_hpc for a, b in zip(old, new))
+    n = len(seq)
+    return {'single_engine_flights': n,
+            'single_engine_frozen_us_per_flight': best['frozen'] / n * 1e6,
+            'single_engine_kernel_us_per_flight': best['kernel'] / n * 1e6,
+            'single_engine_speedup': best['frozen'] / best['kernel'],
+            'single_engine_masses_bit_identical': bool(same_mass),
+            'single_engine_max_rel_diff_eta_hpc': float(eta_rel)}
+
+
+# --------------------------------------------------------------------------------------
 # Inputs
 # --------------------------------------------------------------------------------------
 def random_seasonal_doses(engine: EngineParameters, n_engines: int, n_flights: int,
@@ -154,7 +285,7 @@ def random_seasonal_doses(engine: EngineParameters, n_engines: int, n_flights: i
     doses = np.empty((n_flights, n_engines))
     for n in range(n_flights):
         season = (start + n // flights_per_season) % 4
-        doses[n] = table[airport, season] * MG
+        doses[n] = table[airport, season] / MG_PER_KG
     doses *= rng.lognormal(0.0, spread, size=doses.shape)
     info = {'airports': codes, 'dose_by_season_mg': {a: dict(zip(SEASONS, row.tolist()))
                                                      for a, row in zip(codes, table)}}
@@ -260,6 +391,13 @@ def main(argv: list[str] | None = None) -> int:
             and diffs['max_rel_diff_final_stator_timed_run'] <= 1e-12
             and diffs['max_abs_diff_final_d_overall_timed_run'] <= 1e-11
             and diffs['exact_zero_match_stator_kg'] and diffs['exact_zero_match_rotor_kg'])
+    single = single_engine_line(engine, doses[:, 0], 3 if args.quick else 5)
+    print(f'single engine (E = 1): kernel {single["single_engine_kernel_us_per_flight"]:.1f} '
+          f'us/flight vs frozen pre-kernel advance '
+          f'{single["single_engine_frozen_us_per_flight"]:.1f} us/flight '
+          f'-> {single["single_engine_speedup"]:.2f}x', file=sys.stderr)
+    same = same and single['single_engine_masses_bit_identical'] and (
+        single['single_engine_max_rel_diff_eta_hpc'] <= 1e-12)
     ratio = vector_rate / base_rate
     ms = fleet.milestones
     reached = (ms > 0).mean(axis=0)
@@ -270,10 +408,11 @@ def main(argv: list[str] | None = None) -> int:
         'chainmodel_step_eflights_per_s': step_rate,
         'engines': n_eng, 'flights': n_fl, 'baseline_engines': n_base,
         'vector_seconds': best, 'baseline_seconds': t_base,
-        'same_numbers': bool(same), **diffs,
+        'same_numbers': bool(same), **diffs, **single,
         'milestone_reached_fraction': dict(zip(('N25', 'N50', 'N75', 'N90'),
                                                reached.tolist())),
-        'meets_targets': bool(ratio >= TARGET_RATIO and vector_rate >= TARGET_RATE),
+        'meets_targets': bool(ratio >= TARGET_RATIO and vector_rate >= TARGET_RATE
+                              and single['single_engine_speedup'] >= 1.0),
         'targets': {'ratio': TARGET_RATIO, 'vector_eflights_per_s': TARGET_RATE},
         'cpu': cpu_model(), 'cpus': _cpu_count(), 'python': platform.python_version(),
         'numpy': np.__version__, 'quick': bool(args.quick),

@@ -21,7 +21,7 @@ from .core.chain.dose import flight_dose
 from .core.chain.environment import SEASONS
 from .core.chain.stacking import clean_and_asymptotic
 from .core.configio import csv_number, read_csv
-from .core.drivers.model import MG, ChainModel
+from .core.drivers.model import ChainModel
 from .core.drivers.scenarios import (
     REFERENCE_MILESTONES,
     annualised,
@@ -31,6 +31,7 @@ from .core.drivers.scenarios import (
 )
 from .core.errors import HpcFoulError
 from .core.model_setup import ModelSetup, UserProfile
+from .core.units import MG_PER_KG
 from .jsonable import jsonable
 
 __all__ = ['Context', 'main', 'profile_from_args']
@@ -116,17 +117,17 @@ CHAIN_COLUMNS = (['cycle', 'dose_mg', 'eta_hpc', 'delta_eta', 'd_overall']
 
 def chain_table(chain: ChainModel, doses_mg: np.ndarray) -> dict[str, np.ndarray]:
     """Per-flight chain output for one engine, columns of :data:`CHAIN_COLUMNS`."""
-    run = chain.run(doses_mg[None, :] * MG)
+    run = chain.run(doses_mg[None, :] / MG_PER_KG)
     n = doses_mg.size
     cols: dict[str, np.ndarray] = {'cycle': np.arange(1, n + 1), 'dose_mg': doses_mg,
                                    'eta_hpc': run['eta_hpc'][0], 'delta_eta': run['delta_eta'][0],
                                    'd_overall': run['d_overall'][0]}
     for j in range(4):
-        cols[f'stator_mg_{j + 1}'] = run['stator_kg'][0, :, j] / MG
-        cols[f'rotor_mg_{j + 1}'] = run['rotor_kg'][0, :, j] / MG
+        cols[f'stator_mg_{j + 1}'] = run['stator_kg'][0, :, j] * MG_PER_KG
+        cols[f'rotor_mg_{j + 1}'] = run['rotor_kg'][0, :, j] * MG_PER_KG
         cols[f'f_{j + 1}'] = run['f'][0, :, j]
         cols[f'd_{j + 1}'] = run['d'][0, :, j]
-    cols['exit_dose_mg'] = run['exit_kg'][0] / MG
+    cols['exit_dose_mg'] = run['exit_kg'][0] * MG_PER_KG
     return cols
 
 

@@ -24,9 +24,9 @@ import numpy as np
 
 from .core.chain.environment import SEASONS
 from .core.drivers.fleet import MILESTONE_LEVELS, Fleet, FleetSummary
-from .core.drivers.model import MG
 from .core.drivers.scenarios import SeasonWindowDoses, season_doses_mg
 from .core.errors import HpcFoulError
+from .core.units import MG_PER_KG
 
 __all__ = ['ENGINE_COLUMNS', 'HISTORY_COLUMNS', 'cmd_fleet', 'register']
 
@@ -81,7 +81,7 @@ def cmd_fleet(args: argparse.Namespace) -> dict[str, Any]:
     airport_idx = np.arange(n_eng) % len(airports)
     start = rng.integers(4, size=n_eng)
     table = np.array([[by_airport[a][s] for s in SEASONS] for a in airports])[airport_idx]
-    schedule = SeasonWindowDoses(table * MG, start, args.flights_per_season)
+    schedule = SeasonWindowDoses(table / MG_PER_KG, start, args.flights_per_season)
     fleet = Fleet(n_eng, chain=ctx.chain, history=args.history)
     bar = _progress(n_fl, args.no_progress)
     t0 = time.perf_counter()
@@ -106,8 +106,8 @@ def _engine_rows(s: FleetSummary, airports: list[str], airport_idx: np.ndarray,
                  start: np.ndarray) -> list[dict[str, Any]]:
     rows = []
     ms = s.milestones.tolist()
-    st = (s.stator_kg / MG).tolist()
-    ro = (s.rotor_kg / MG).tolist()
+    st = (s.stator_kg * MG_PER_KG).tolist()
+    ro = (s.rotor_kg * MG_PER_KG).tolist()
     for e in range(s.eta_hpc.size):
         rows.append({
             'engine': e, 'airport': airports[airport_idx[e]], 'start_season': SEASONS[start[e]],
@@ -115,8 +115,8 @@ def _engine_rows(s: FleetSummary, airports: list[str], airport_idx: np.ndarray,
             'eta_hpc': float(s.eta_hpc[e]), 'delta_eta': float(s.delta_eta[e]),
             'd_overall': float(s.d_overall[e]),
             'stator_mg_per_blade': st[e], 'rotor_mg_per_blade': ro[e],
-            'inlet_dose_mg': float(s.inlet_dose_kg[e] / MG),
-            'exit_dose_mg': float(s.exit_dose_kg[e] / MG)})
+            'inlet_dose_mg': float(s.inlet_dose_kg[e] * MG_PER_KG),
+            'exit_dose_mg': float(s.exit_dose_kg[e] * MG_PER_KG)})
     return rows
 
 
@@ -165,7 +165,7 @@ def _write_engines(out: Path, s: FleetSummary, airports: list[str], airport_idx:
 
 def _write_history(out: Path, hist: dict[str, np.ndarray], schedule: SeasonWindowDoses) -> None:
     n_eng, n_fl = hist['eta_hpc'].shape
-    doses = np.stack([schedule.dose_kg(n).copy() for n in range(n_fl)], axis=1) / MG
+    doses = np.stack([schedule.dose_kg(n).copy() for n in range(n_fl)], axis=1) * MG_PER_KG
     cycle = np.arange(1, n_fl + 1)
     try:
         with out.open('w', newline='', encoding='utf-8') as fh:
@@ -174,8 +174,8 @@ def _write_history(out: Path, hist: dict[str, np.ndarray], schedule: SeasonWindo
             for e in range(n_eng):
                 block = np.column_stack([
                     np.full(n_fl, e), cycle, doses[e], hist['eta_hpc'][e],
-                    hist['delta_eta'][e], hist['d_overall'][e], hist['stator_kg'][e] / MG,
-                    hist['rotor_kg'][e] / MG, hist['exit_kg'][e] / MG])
+                    hist['delta_eta'][e], hist['d_overall'][e], hist['stator_kg'][e] * MG_PER_KG,
+                    hist['rotor_kg'][e] * MG_PER_KG, hist['exit_kg'][e] * MG_PER_KG])
                 for row in block.tolist():
                     w.writerow([int(row[0]), int(row[1]), *map(repr, row[2:])])
     except OSError as err:

@@ -115,8 +115,8 @@ def cmd_fleet_status(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_fleet_wash(args: argparse.Namespace) -> dict[str, Any]:
     from .cli import Context
-    from .core.drivers.model import MG
     from .core.streaming.tracker import EngineTracker, TrackerConfig
+    from .core.units import MG_PER_KG
     from .fleet.registry import Registry
 
     stamp_ns = None
@@ -143,7 +143,7 @@ def cmd_fleet_wash(args: argparse.Namespace) -> dict[str, Any]:
                    'delta_eta': res.delta_eta, 'd_overall': res.d_overall,
                    'flights_to_wash': None if math.isnan(ftw) else ftw}
         reg.set_state(args.serial, tracker.to_dict(), summary)
-    out = {'serial': args.serial, 'removed_mg': removed / MG, **summary}
+    out = {'serial': args.serial, 'removed_mg': removed * MG_PER_KG, **summary}
     if not args.json:
         print(f'{args.serial!r}: washed at cycle {summary["cycles"]}, eta_HPC '
               f'{res.eta_hpc:.5f}, delta_eta {res.delta_eta:.6f}')

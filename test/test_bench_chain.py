@@ -18,6 +18,7 @@ from numpy.testing import assert_allclose
 
 from hpcfoul_ros.core import ChainModel, HpcFoulingModel, default_engine
 from hpcfoul_ros.core.drivers.fleet import Fleet
+from hpcfoul_ros.core.units import MG_PER_KG
 
 BENCH = Path(__file__).resolve().parents[1] / 'bench' / 'bench_chain.py'
 
@@ -46,7 +47,7 @@ def test_consistency_baseline_loop_vs_core_on_a_few_engines(bench):
     assert_allclose(hist['d_overall'], np.asarray(base['d_overall']), rtol=0, atol=1e-12)
     model = HpcFoulingModel(chain=chain)
     for d in doses[2] / 1e-6:
-        res = model.advance(float(d))
+        res = model.advance(float(d) / MG_PER_KG)
     assert_allclose(res.eta_hpc, base['eta_hpc'][2][-1], rtol=1e-12)
 
 

@@ -13,6 +13,7 @@ import pytest
 
 from hpcfoul_ros.cli import CHAIN_COLUMNS, main
 from hpcfoul_ros.core import ChainModel, HpcFoulingModel
+from hpcfoul_ros.core.units import MG_PER_KG
 from test import paper_tables as ref
 
 
@@ -58,7 +59,7 @@ def test_consistency_chain_csv_output_vs_core(tmp_path, capsys):
     assert list(rows[0]) == CHAIN_COLUMNS
     model = HpcFoulingModel(chain=ChainModel())
     for row, d in zip(rows, doses):
-        r = model.advance(d)
+        r = model.advance(d / MG_PER_KG)
         assert int(row['cycle']) == r.cycle
         assert float(row['eta_hpc']) == pytest.approx(r.eta_hpc, rel=1e-15)
         for j in range(4):

@@ -19,6 +19,7 @@ from hpcfoul_ros.core import (
     default_flight_profile,
 )
 from hpcfoul_ros.core.drivers.scenarios import annualised, season_doses_mg
+from hpcfoul_ros.core.units import MG_PER_KG
 
 
 def run_json(capsys, *argv):
@@ -49,7 +50,7 @@ def test_fleet_engines_follow_their_airport_and_start_season(capsys):
     i0 = seasons.index(r['start_season'])
     m = HpcFoulingModel(chain=chain)
     for n in range(1500):
-        res = m.advance(doses[seasons[(i0 + n // 360) % 4]])
+        res = m.advance((doses[seasons[(i0 + n // 360) % 4]]) / MG_PER_KG)
     assert_allclose(r['stator_mg_per_blade'], res.stator_mg, rtol=1e-12)
     assert_allclose(r['eta_hpc'], res.eta_hpc, rtol=1e-12)
     assert abs(r['d_overall'] - res.d_overall) <= 1e-12

@@ -192,7 +192,7 @@ def test_consistency_node_vs_core_full_rak_jja_return_flight(graph, tmp_path):
     assert probe.value('eng_a', DOSE, 'season') == 'JJA'
     assert probe.value('eng_a', DOSE, 'airport') == 'RAK'
     ref = HpcFoulingModel(ENGINE)
-    res = ref.advance(cycle_dose)
+    res = ref.advance(cycle_dose / MG_PER_KG)
     for j in range(1, 5):
         got = {k: num(probe, 'eng_a', stage(j), k)
                for k in ('stator_mg_per_blade', 'rotor_mg_per_blade', 'f', 'd')}
@@ -204,7 +204,7 @@ def test_consistency_node_vs_core_full_rak_jja_return_flight(graph, tmp_path):
     assert_allclose(num(probe, 'eng_a', EFF, 'eta_hpc'), res.eta_hpc, rtol=1e-12)
     ctt1 = num(probe, 'eng_a', EFF, 'cycles_to_threshold')
     ret = sum(phases.values())
-    assert ctt1 == cycles_to_threshold(ref.chain, ref.state, ret, 0.0025)
+    assert ctt1 == cycles_to_threshold(ref.chain, ref.state, ret / MG_PER_KG, 0.0025)
     assert ctt1 < ctt0
     # latched numeric topics (late joiner)
     from std_msgs.msg import Float64, Float64MultiArray
@@ -371,7 +371,7 @@ def test_record_wash_and_cycles_to_threshold(graph, tmp_path):
     ctt = [num(probe, 'eng_a', EFF, 'cycles_to_threshold')]
     ref = HpcFoulingModel(ENGINE)
     ret = core_tracker([]).return_flight_dose_mg('RAK', 'JJA')
-    assert ctt[0] == cycles_to_threshold(ref.chain, ref.state, ret, 0.0025)
+    assert ctt[0] == cycles_to_threshold(ref.chain, ref.state, ret / MG_PER_KG, 0.0025)
     t = DEFAULT_START_NS
     tracker_state = None
     pubs = None
@@ -384,7 +384,8 @@ def test_record_wash_and_cycles_to_threshold(graph, tmp_path):
         tracker_state = tr.to_dict()
         t = fl[-1].stamp_ns
         ctt.append(num(probe, 'eng_a', EFF, 'cycles_to_threshold'))
-        assert ctt[-1] == cycles_to_threshold(tr.model.chain, tr.model.state, ret, 0.0025)
+        assert ctt[-1] == cycles_to_threshold(tr.model.chain, tr.model.state, ret / MG_PER_KG,
+                                              0.0025)
     doses = [f['dose_mg'] for f in tracker_state['flights']]
     assert sum(doses) >= ret  # two flights carry at least one return flight of dose ...
     assert ctt[2] < ctt[0] and ctt[1] <= ctt[0] and ctt[2] <= ctt[1]  # ... so it must drop
@@ -406,10 +407,10 @@ def test_record_wash_and_cycles_to_threshold(graph, tmp_path):
     drive(probe, fl, base=total, publishers=pubs)
     ref = HpcFoulingModel(ENGINE)
     for d in doses:
-        ref.advance(d)
+        ref.advance(d / MG_PER_KG)
     ref.wash(0.5)
     tr = core_tracker(fl, state=tracker_state)
-    res = ref.advance(tr.last_flight_dose_mg)
+    res = ref.advance(tr.last_flight_dose_mg / MG_PER_KG)
     assert probe.value('eng_a', EFF, 'cycles') == '3'
     for j in range(1, 5):
         assert_allclose(num(probe, 'eng_a', stage(j), 'stator_mg_per_blade'),
@@ -417,7 +418,8 @@ def test_record_wash_and_cycles_to_threshold(graph, tmp_path):
         assert_allclose(num(probe, 'eng_a', stage(j), 'rotor_mg_per_blade'),
                         res.rotor_mg[j - 1], rtol=1e-12)
     ctt3 = num(probe, 'eng_a', EFF, 'cycles_to_threshold')
-    assert ctt3 == cycles_to_threshold(ref.chain, ref.state, ret, 0.0025) and ctt3 <= ctt_w
+    assert ctt3 == cycles_to_threshold(ref.chain, ref.state, ret / MG_PER_KG,
+                                       0.0025) and ctt3 <= ctt_w
     assert probe.call_trigger('/fouling_node/save_state').success
 
 

@@ -26,6 +26,7 @@ from hpcfoul_ros.core import (
 )
 from hpcfoul_ros.core.chain.stacking import clean_and_asymptotic
 from hpcfoul_ros.core.drivers.scenarios import annualised, cycles_to_threshold, season_doses_mg
+from hpcfoul_ros.core.units import MG_PER_KG
 
 REL = 1e-9
 AIRPORTS = ('LPA', 'RAK', 'PEK')
@@ -157,12 +158,12 @@ def test_pin_design_dose_set(chain):
 def test_pin_flight_by_flight_state_and_cycles_to_threshold(chain, doses):
     model = HpcFoulingModel(chain=chain)
     for _ in range(862):
-        res = model.advance(1012.0)
+        res = model.advance(1012.0 / MG_PER_KG)
     pin = FIXED_1012_X862
     assert res.eta_hpc == pytest.approx(pin['eta_hpc'], rel=REL)
     assert list(res.stator_mg) == pytest.approx(pin['stator_mg'], rel=REL)
     assert list(res.rotor_mg) == pytest.approx(pin['rotor_mg'], rel=REL)
     assert res.exit_dose_mg == pytest.approx(pin['exit_dose_mg'], rel=REL)
     fresh = HpcFoulingModel(chain=chain).state
-    got = cycles_to_threshold(chain, fresh, doses['RAK']['JJA'], 0.0025)
+    got = cycles_to_threshold(chain, fresh, doses['RAK']['JJA'] / MG_PER_KG, 0.0025)
     assert got == CYCLES_TO_THRESHOLD_RAK_JJA  # an integer count, exact

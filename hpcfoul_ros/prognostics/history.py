@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from ..core.chain.kernel import ChainKernel
-from ..core.drivers.model import MG
 from ..core.errors import HpcFoulError, check_range
+from ..core.units import MG_PER_KG
 from .engine_model import HpcFoulingPrognosticsModel
 from .estimator import EngineEstimator, EstimateSummary
 from .forecast import DEFAULT_DOSE_SCATTER_SD, dose_factors, forecast_cycles, quantiles
@@ -85,9 +85,9 @@ def estimate_history(model: HpcFoulingPrognosticsModel, doses_mg: np.ndarray,
     for i in range(n):
         c = i + 1
         m = by_cycle.get(c)
-        est.flight(doses[i] * MG, None if m is None else m.delta_eta,
+        est.flight(doses[i] / MG_PER_KG, None if m is None else m.delta_eta,
                    None if m is None else m.sigma)
-        s0, r0 = model.kernel.step(s0, r0, np.array([doses[i] * MG]))
+        s0, r0 = model.kernel.step(s0, r0, np.array([doses[i] / MG_PER_KG]))
         if c in washes:
             est.wash(washes[c])
             keep = 1.0 - washes[c]
@@ -101,10 +101,10 @@ def estimate_history(model: HpcFoulingPrognosticsModel, doses_mg: np.ndarray,
     fleet = ChainKernel(model.kernel.chain.engine, block=samples)
     thr = float(model['wash_threshold_delta_eta'])
     walk = float(model['process_noise']['log_exposure'])
-    cyc = forecast_cycles(fleet, states, future * MG, thr, walk, scatter_sd, rng)
+    cyc = forecast_cycles(fleet, states, future / MG_PER_KG, thr, walk, scatter_sd, rng)
     p05, p50, p95 = quantiles(cyc)
     horizon = int(min(max(p95 if np.isfinite(p95) else 2 * n, 10) * 1.2, 20 * max(n, 50)))
-    band = forecast_band(fleet, states, future * MG, walk, scatter_sd, rng, horizon)
+    band = forecast_band(fleet, states, future / MG_PER_KG, walk, scatter_sd, rng, horizon)
     return EstimateResult(summary, p05, p50, p95, thr, future, np.arange(1, n + 1), mean, sd,
                           prior, band)
 

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.chain.environment import SEASONS
-from ..core.drivers.model import MG
 from ..core.drivers.scenarios import season_window_doses
 from ..core.errors import check_range
+from ..core.units import MG_PER_KG
 from .engine_model import KernelAdapter
 
 __all__ = ['SyntheticEngine', 'annual_mix_doses_mg', 'synthetic_engine']
@@ -57,7 +57,7 @@ def synthetic_engine(kernel: KernelAdapter, doses_mg: np.ndarray, multiplier: fl
     r = np.zeros((1, 4))
     truth = np.empty(doses.size)
     for n, d in enumerate(doses):
-        s, r = kernel.step(s, r, np.array([d * MG * mult]))
+        s, r = kernel.step(s, r, np.array([d / MG_PER_KG * mult]))
         if n + 1 in wash:
             keep = 1.0 - wash[n + 1]
             s, r = s * keep, r * keep

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..core.chain.environment import SEASONS
 from ..core.chain.kernel import ChainKernel
-from ..core.drivers.model import MG
+from ..core.units import MG_PER_KG
 from .engine_model import HpcFoulingPrognosticsModel
 from .estimator import EngineEstimator
 from .forecast import DEFAULT_DOSE_SCATTER_SD, forecast_cycles, quantiles
@@ -72,15 +72,15 @@ def validate(dose_by_season_mg: Mapping[str, float], *, n_engines: int = 100,
         eng = synthetic_engine(model.kernel, doses, mult, noise_sd, rng, washes)
         est = EngineEstimator(model, kind, seed=seed * 100_003 + e, n_particles=n_particles)
         for n in range(n_flights):
-            est.flight(doses[n] * MG, float(eng.measured_delta_eta[n]))
+            est.flight(doses[n] / MG_PER_KG, float(eng.measured_delta_eta[n]))
             if n + 1 in washes:
                 est.wash(washes[n + 1])
         s = est.summary(seed=e)
         future = dose_by_season_mg[SEASONS[(SEASONS.index(start) + n_flights // fps) % 4]]
         truth_state = np.r_[eng.stator_kg, eng.rotor_kg, np.log(mult)][None, :]
-        truth = forecast_cycles(fleet, truth_state, future * MG, thr, 0.0, 0.0, rng)[0]
+        truth = forecast_cycles(fleet, truth_state, future / MG_PER_KG, thr, 0.0, 0.0, rng)[0]
         samples = est.state_samples(forecast_samples, rng)
-        cyc = forecast_cycles(fleet, samples, future * MG, thr, walk, scatter_sd, rng)
+        cyc = forecast_cycles(fleet, samples, future / MG_PER_KG, thr, walk, scatter_sd, rng)
         p05, p50, p95 = quantiles(cyc)
         out.append(EngineOutcome(mult, s.multiplier_mean, s.multiplier_p05, s.multiplier_p95,
                                  float(truth), p05, p50, p95))

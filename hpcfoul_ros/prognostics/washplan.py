@@ -27,9 +27,10 @@ import numpy as np
 from ..core.chain.environment import SEASONS
 from ..core.chain.kernel import ChainKernel
 from ..core.configio import ConfigReader, load_yaml, package_config_dir
-from ..core.drivers.model import MG, ChainModel
+from ..core.drivers.model import ChainModel
 from ..core.drivers.scenarios import season_window_doses
 from ..core.errors import HpcFoulError
+from ..core.units import MG_PER_KG
 
 __all__ = ['WashEconomics', 'interval_grid', 'load_wash_economics', 'run_wash_plan', 'wash_plan']
 
@@ -100,7 +101,7 @@ def _simulate(chain: ChainModel, dose_by_season_mg: dict[str, float], econ: Wash
     r = np.zeros((4, rows.size))
     eta = np.empty(rows.size)
     loss_sum = np.zeros(rows.size)
-    dose_cols = np.ascontiguousarray((np.tile(doses, (n_t, 1)) * MG).T)  # (flights, rows)
+    dose_cols = np.ascontiguousarray((np.tile(doses, (n_t, 1)) / MG_PER_KG).T)  # (flights, rows)
     keep = 1.0 - econ.recovery_fraction
     for n in range(n_fl):
         kern.step(s, r, dose_cols[n])

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from hpcfoul_ros.core import ChainModel, HpcFoulError, HpcFoulingModel, default_engine
-from hpcfoul_ros.core.drivers.model import MG
+from hpcfoul_ros.core.units import MG_PER_KG
 
 # Dose sequences [mg per flight]: zero-dose flights, ordinary doses, and single flights far
 # above the stage-1 saturation mass (n M_inf ~ 8.5 g) to exercise the clips.
@@ -58,11 +58,11 @@ def reference_chain(doses_mg, engine=None):
 @given(dose_sequences)
 def test_vectorised_layer2_equals_scalar_transcription(doses):
     chain = ChainModel()
-    run = chain.run(np.asarray([doses]) * MG)
+    run = chain.run(np.asarray([doses]) / MG_PER_KG)
     for n, (m_s, m_r, exit_mg) in enumerate(reference_chain(doses)):
         assert_allclose(run['stator_kg'][0, n] * 1e3, m_s, rtol=1e-12, atol=1e-18)
         assert_allclose(run['rotor_kg'][0, n] * 1e3, m_r, rtol=1e-12, atol=1e-18)
-        assert math.isclose(run['exit_kg'][0, n] / MG, exit_mg, rel_tol=1e-12,
+        assert math.isclose(run['exit_kg'][0, n] * MG_PER_KG, exit_mg, rel_tol=1e-12,
                             abs_tol=1e-12 * max(1.0, doses[n]))
 
 
@@ -76,9 +76,9 @@ def test_mass_conservation_bounds_and_monotone_efficiency(doses):
     total_exit = 0.0
     last_eta = model.result().eta_hpc
     for dmg in doses:
-        r = model.advance(dmg)
-        total_in += dmg * MG
-        total_exit += r.exit_dose_mg * MG
+        r = model.advance(dmg / MG_PER_KG)
+        total_in += dmg / MG_PER_KG
+        total_exit += r.exit_dose_mg / MG_PER_KG
         captured = float(np.sum(k.stator_count * np.asarray(model.state.stator_kg))
                          + np.sum(k.rotor_count * np.asarray(model.state.rotor_kg)))
         assert math.isclose(captured + total_exit, total_in, rel_tol=1e-12, abs_tol=1e-300)
@@ -93,10 +93,11 @@ def test_mass_conservation_bounds_and_monotone_efficiency(doses):
 
 def test_single_flight_far_above_saturation_saturates_front_stage_and_conserves_mass():
     model = HpcFoulingModel()
-    r = model.advance(1e9)  # 1 t of dust in one flight
+    r = model.advance(1e9 / MG_PER_KG)  # 1 t of dust in one flight
     assert r.f[0] == pytest.approx(1.0, abs=1e-12)
     assert r.d_overall == pytest.approx(1.0, abs=1e-9)
-    assert model.captured_kg() + r.exit_dose_mg * MG == pytest.approx(1e9 * MG, rel=1e-12)
+    assert model.captured_kg() + r.exit_dose_mg / MG_PER_KG == pytest.approx(1e9 / MG_PER_KG,
+                                                                             rel=1e-12)
 
 
 def test_stator_increment_is_clipped_to_available_dose():
@@ -105,7 +106,7 @@ def test_stator_increment_is_clipped_to_available_dose():
     e = default_engine()
     e2 = replace(e, deposition=replace(e.deposition, deposition_constant_kg=1e-9))
     model = HpcFoulingModel(e2)
-    r = model.advance(1.0)  # 1 mg: far less than 42 blades x 0.141 g
+    r = model.advance(1.0 / MG_PER_KG)  # 1 mg: far less than 42 blades x 0.141 g
     # All of it is captured by the IGV row; nothing reaches the rotor or stage 2.
     assert r.stator_mg[0] * 42 == pytest.approx(1.0, rel=1e-12)
     assert r.rotor_mg[0] == 0.0 and r.exit_dose_mg == 0.0
@@ -116,14 +117,14 @@ def test_rotor_follows_gamma_rs_times_stator():
     """Eq. (rotor): with the cap slack, m_r = gamma_rs m_s after each flight."""
     model = HpcFoulingModel()
     for _ in range(10):
-        r = model.advance(500.0)
+        r = model.advance(500.0 / MG_PER_KG)
     assert_allclose(np.asarray(r.rotor_mg), 0.48 * np.asarray(r.stator_mg), rtol=1e-12)
 
 
 def test_front_stage_dominated_ordering_per_flight():
     model = HpcFoulingModel()
     for _ in range(50):
-        r = model.advance(600.0)
+        r = model.advance(600.0 / MG_PER_KG)
         assert r.stator_mg[0] > r.stator_mg[1] > r.stator_mg[2] > r.stator_mg[3]
 
 
@@ -131,26 +132,26 @@ def test_path_independence_k_flights_equal_one_merged_flight():
     """With the shipped parameters the clips never bind (DepositionConstants docstring)."""
     chain = ChainModel()
     assert chain.constants.path_independent
-    run = chain.run(np.full((1, 40), 700.0 * MG))
-    merged = chain.run(np.array([[40 * 700.0 * MG]]))
+    run = chain.run(np.full((1, 40), 700.0 / MG_PER_KG))
+    merged = chain.run(np.array([[40 * 700.0 / MG_PER_KG]]))
     assert_allclose(run['stator_kg'][0, -1], merged['stator_kg'][0, 0], rtol=1e-12)
     assert_allclose(run['rotor_kg'][0, -1], merged['rotor_kg'][0, 0], rtol=1e-12)
 
 
-@pytest.mark.parametrize('bad', [float('nan'), float('inf'), -1.0, '5', None])
+@pytest.mark.parametrize('bad', [float('nan'), float('inf'), -1e-6, '5', None])
 def test_bad_dose_raises_naming_the_field_and_keeps_state(bad):
     model = HpcFoulingModel()
-    model.advance(100.0)
+    model.advance(100.0 / MG_PER_KG)
     before = model.state.to_dict()
-    with pytest.raises(HpcFoulError, match=r'dose_mg: .*\[0, inf\]'):
-        model.advance(bad)
+    with pytest.raises(HpcFoulError, match=r'dose_kg: .*\[0, inf\]'):
+        model.advance(bad)  # [kg]
     assert model.state.to_dict() == before
 
 
 def test_wash_removes_fraction_and_records_it():
     model = HpcFoulingModel()
     for _ in range(20):
-        model.advance(800.0)
+        model.advance(800.0 / MG_PER_KG)
     before = model.captured_kg()
     removed = model.wash(0.75)
     assert removed == pytest.approx(0.75 * before, rel=1e-12)

@@ -29,13 +29,13 @@ from hpcfoul_ros.core import (
 )
 from hpcfoul_ros.core.chain.environment import SEASONS
 from hpcfoul_ros.core.drivers.fleet import Fleet
-from hpcfoul_ros.core.drivers.model import MG
 from hpcfoul_ros.core.drivers.scenarios import (
     SeasonWindowDoses,
     annualised,
     milestones,
     season_doses_mg,
 )
+from hpcfoul_ros.core.units import MG_PER_KG
 
 RTOL = 1e-12
 D_ATOL = 1e-12
@@ -49,7 +49,7 @@ def chain():
 def single_engine(chain, doses_mg):
     """Per-flight results of HpcFoulingModel.advance (the node/replay/CLI path)."""
     m = HpcFoulingModel(chain=chain)
-    rows = [m.advance(float(d)) for d in doses_mg]
+    rows = [m.advance(float(d) / MG_PER_KG) for d in doses_mg]
     return m, rows
 
 
@@ -64,14 +64,15 @@ dose_values = st.one_of(st.just(0.0), st.floats(0.0, 3000.0), st.floats(1e6, 1e9
 def test_consistency_fleet_vs_single_engine_advance(chain, doses):
     doses = np.array(doses)
     fleet = Fleet(doses.shape[0], chain=chain, history=True)
-    fleet.run(doses * MG)
+    fleet.run(doses / MG_PER_KG)
     hist = fleet.history()
     for e, seq in enumerate(doses):
         m, rows = single_engine(chain, seq)
-        assert_allclose(hist['stator_kg'][e] / MG, [r.stator_mg for r in rows], rtol=RTOL,
+        assert_allclose(hist['stator_kg'][e] * MG_PER_KG, [r.stator_mg for r in rows], rtol=RTOL,
                         atol=0)
-        assert_allclose(hist['rotor_kg'][e] / MG, [r.rotor_mg for r in rows], rtol=RTOL, atol=0)
-        assert_allclose(hist['exit_kg'][e] / MG, [r.exit_dose_mg for r in rows], rtol=RTOL,
+        assert_allclose(hist['rotor_kg'][e] * MG_PER_KG, [r.rotor_mg for r in rows], rtol=RTOL,
+                        atol=0)
+        assert_allclose(hist['exit_kg'][e] * MG_PER_KG, [r.exit_dose_mg for r in rows], rtol=RTOL,
                         atol=0)
         assert_allclose(hist['eta_hpc'][e], [r.eta_hpc for r in rows], rtol=RTOL, atol=0)
         assert_allclose(hist['d_overall'][e], [r.d_overall for r in rows], rtol=0, atol=D_ATOL)
@@ -84,9 +85,9 @@ def test_consistency_fleet_vs_chain_run_on_random_seasonal_doses(chain):
     doses = rng.uniform(0.0, 1500.0, (64, 1500)) * rng.lognormal(0, 0.5, (64, 1500))
     doses[:, ::11] = 0.0
     fleet = Fleet(64, chain=chain, history=True, block=24)  # several blocks, last partial
-    fleet.run(doses * MG)
+    fleet.run(doses / MG_PER_KG)
     hist = fleet.history()
-    ref = chain.run(doses * MG)
+    ref = chain.run(doses / MG_PER_KG)
     for key in ('stator_kg', 'rotor_kg', 'exit_kg', 'eta_hpc'):
         assert_allclose(hist[key], ref[key], rtol=RTOL, atol=0, err_msg=key)
     assert_allclose(hist['d_overall'], ref['d_overall'], rtol=0, atol=D_ATOL)
@@ -98,7 +99,7 @@ def test_consistency_fleet_vs_chain_run_on_random_seasonal_doses(chain):
 def test_mass_conservation_and_bounds(chain):
     # DESIGN.md s.3: what the stages capture plus what leaves equals the inlet dose; f in [0, 1].
     rng = np.random.default_rng(1)
-    doses = rng.uniform(0, 2e5, (10, 200)) * MG
+    doses = rng.uniform(0, 2e5, (10, 200)) / MG_PER_KG
     fleet = Fleet(10, chain=chain)
     fleet.run(doses)
     k = chain.constants
@@ -115,7 +116,7 @@ def test_consistency_streaming_milestones_vs_post_hoc(chain):
     doses[0, 5] = 1e9  # one flight saturates: every level crossed on cycle 6
     doses[1] = 0.0  # never fouls: no milestone
     fleet = Fleet(40, chain=chain, history=True)
-    fleet.run(doses * MG)
+    fleet.run(doses / MG_PER_KG)
     post = milestones(fleet.history()['d_overall'])
     assert_array_equal(fleet.milestones, post)
     assert_array_equal(fleet.milestones[0], [6, 6, 6, 6])
@@ -128,12 +129,12 @@ def test_consistency_streaming_milestones_vs_post_hoc(chain):
 
 def test_milestones_keep_first_crossing_through_a_wash(chain):
     fleet = Fleet(2, chain=chain, history=True)
-    fleet.run(np.full((2, 300), 1000.0 * MG))
+    fleet.run(np.full((2, 300), 1000.0 / MG_PER_KG))
     first = fleet.milestones
     assert first[:, 0].min() > 0
     removed = fleet.wash(1.0, engines=[0])
     assert removed[0] > 0 and fleet.d_overall[0] == 0.0 and fleet.d_overall[1] > 0.5
-    fleet.run(np.full((2, 300), 1000.0 * MG))
+    fleet.run(np.full((2, 300), 1000.0 / MG_PER_KG))
     assert_array_equal(fleet.milestones[:, 0], first[:, 0])
     assert_array_equal(fleet.milestones, milestones(fleet.history()['d_overall']))
 
@@ -144,7 +145,7 @@ def test_season_windows_reproduce_annualised_window_milestones(chain):
                             default_flight_profile())
     ann = annualised(chain, doses, n_flights=1500)
     table = np.tile([doses[s] for s in SEASONS], (4, 1))
-    sched = SeasonWindowDoses(table * MG, np.arange(4))
+    sched = SeasonWindowDoses(table / MG_PER_KG, np.arange(4))
     fleet = Fleet(4, chain=chain)
     fleet.run(sched.flights(1500))
     for i, s in enumerate(SEASONS):
@@ -156,7 +157,7 @@ def test_season_windows_reproduce_annualised_window_milestones(chain):
 def _traced_growth(history: bool, n_short: int, n_long: int) -> int:
     chain = ChainModel()
     fleet = Fleet(256, chain=chain, history=history)
-    dose = np.full(256, 500.0 * MG)
+    dose = np.full(256, 500.0 / MG_PER_KG)
     tracemalloc.start()
     try:
         for _ in range(n_short):
@@ -181,13 +182,13 @@ def test_from_states_continues_single_engine_states(chain):
     a = HpcFoulingModel(chain=chain)
     b = HpcFoulingModel(chain=chain)
     for d in (300.0, 900.0, 50.0):
-        a.advance(d)
-        b.advance(2 * d)
+        a.advance(d / MG_PER_KG)
+        b.advance(2 * d / MG_PER_KG)
     fleet = Fleet.from_states([a.state, b.state], chain.engine)
-    fleet.step(np.array([700.0, 0.0]) * MG)
-    ra, rb = a.advance(700.0), b.advance(0.0)
+    fleet.step(np.array([700.0, 0.0]) / MG_PER_KG)
+    ra, rb = a.advance(700.0 / MG_PER_KG), b.advance(0.0 / MG_PER_KG)
     assert fleet.cycles == 4
-    assert_allclose(fleet.stator_kg / MG, [ra.stator_mg, rb.stator_mg], rtol=RTOL)
+    assert_allclose(fleet.stator_kg * MG_PER_KG, [ra.stator_mg, rb.stator_mg], rtol=RTOL)
     assert_allclose(fleet.d_overall, [ra.d_overall, rb.d_overall], atol=D_ATOL)
     states = fleet.states()
     assert isinstance(states[0], EngineState) and states[0].stator_kg == a.state.stator_kg
@@ -196,7 +197,7 @@ def test_from_states_continues_single_engine_states(chain):
 @pytest.mark.parametrize('bad', [-1.0, np.nan, np.inf])
 def test_bad_dose_names_the_field_and_keeps_state(chain, bad):
     fleet = Fleet(3, chain=chain)
-    fleet.step(np.full(3, 500.0 * MG))
+    fleet.step(np.full(3, 500.0 / MG_PER_KG))
     before = fleet.stator_kg.copy()
     with pytest.raises(HpcFoulError, match=r'dose_kg: engine 1 .*\[0, inf\)'):
         fleet.step(np.array([1e-4, bad, 1e-4]))
@@ -225,7 +226,7 @@ def test_single_engine_performance_cache_follows_the_state(chain):
     # HpcFoulingModel caches its read-out (issue 6: the node reads it at 1 Hz between
     # flights); any change of the state, in place or replaced, must show.
     m = HpcFoulingModel(chain=chain)
-    m.advance(800.0)
+    m.advance(800.0 / MG_PER_KG)
     p1 = m.performance()
     p1.f[:] = -1.0  # callers get copies
     assert np.all(m.performance().f > 0)

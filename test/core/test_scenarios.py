@@ -23,6 +23,7 @@ from hpcfoul_ros.core.drivers.scenarios import (
     season_doses_mg,
     season_window_doses,
 )
+from hpcfoul_ros.core.units import MG_PER_KG
 from test import paper_tables as ref
 
 NAMES = ('N25', 'N50', 'N75', 'N90')
@@ -97,35 +98,35 @@ def test_milestones_first_crossing_and_not_reached():
 def test_consistency_cycles_to_threshold_bisection_vs_flight_by_flight(chain):
     model = HpcFoulingModel(chain=chain)
     for _ in range(37):
-        model.advance(450.0)
+        model.advance(450.0 / MG_PER_KG)
     thr = 0.002
-    got = cycles_to_threshold(chain, model.state, 700.0, thr)
+    got = cycles_to_threshold(chain, model.state, 700.0 / MG_PER_KG, thr)
     # Flight-by-flight check of the answer.
     k = int(got)
     sim = HpcFoulingModel(chain=chain, state=EngineState.from_dict(model.state.to_dict()))
-    losses = [-sim.advance(700.0).delta_eta for _ in range(k)]
+    losses = [-sim.advance(700.0 / MG_PER_KG).delta_eta for _ in range(k)]
     assert losses[-1] >= thr and (k == 1 or losses[-2] < thr)
 
 
 def test_cycles_to_threshold_edge_cases(chain):
     state = EngineState()
     # Above the asymptotic loss (Sec. 4.3: 0.00325) it is never reached.
-    assert math.isinf(cycles_to_threshold(chain, state, 500.0, 0.004))
-    assert math.isinf(cycles_to_threshold(chain, state, 0.0, 0.001))
+    assert math.isinf(cycles_to_threshold(chain, state, 500.0 / MG_PER_KG, 0.004))
+    assert math.isinf(cycles_to_threshold(chain, state, 0.0 / MG_PER_KG, 0.001))
     model = HpcFoulingModel(chain=chain)
-    model.advance(1e9)
-    assert cycles_to_threshold(chain, model.state, 500.0, 0.001) == 0.0
+    model.advance(1e9 / MG_PER_KG)
+    assert cycles_to_threshold(chain, model.state, 500.0 / MG_PER_KG, 0.001) == 0.0
     with pytest.raises(HpcFoulError, match=r'wash_threshold_delta_eta: .*\(0, 1\]'):
-        cycles_to_threshold(chain, state, 500.0, 0.0)
+        cycles_to_threshold(chain, state, 500.0 / MG_PER_KG, 0.0)
 
 
 def test_cycles_to_threshold_decreases_as_engine_fouls(chain):
     model = HpcFoulingModel(chain=chain)
-    prev = cycles_to_threshold(chain, model.state, 600.0, 0.0025)
+    prev = cycles_to_threshold(chain, model.state, 600.0 / MG_PER_KG, 0.0025)
     for _ in range(5):
         for _ in range(40):
-            model.advance(600.0)
-        now = cycles_to_threshold(chain, model.state, 600.0, 0.0025)
+            model.advance(600.0 / MG_PER_KG)
+        now = cycles_to_threshold(chain, model.state, 600.0 / MG_PER_KG, 0.0025)
         assert now < prev
         prev = now
 
@@ -133,7 +134,7 @@ def test_cycles_to_threshold_decreases_as_engine_fouls(chain):
 def test_state_round_trip_and_validation(chain):
     model = HpcFoulingModel(chain=chain)
     for _ in range(3):
-        model.advance(800.0)
+        model.advance(800.0 / MG_PER_KG)
     model.wash(0.5)
     again = EngineState.from_dict(model.state.to_dict(), chain)
     assert again.to_dict() == model.state.to_dict()

@@ -72,7 +72,7 @@ def test_consistency_profile_through_submit_vs_flight_dose(airport, season):
     assert_allclose(tr.last_flight_dose_mg + tr.flight_dose_mg, fd.dose_mg, rtol=1e-12)
     # the deposition state equals core's chain for the same cycle dose
     ref = HpcFoulingModel(ENGINE)
-    want = ref.advance(before)
+    want = ref.advance(before / MG_PER_KG)
     assert_allclose(tr.result().stator_mg, want.stator_mg, rtol=1e-12)
     assert_allclose(tr.result().rotor_mg, want.rotor_mg, rtol=1e-12)
     assert tr.flights == [{'cycle': 1, 'dose_mg': results[0].dose_mg,
@@ -308,9 +308,9 @@ def test_wash_then_next_touchdown_continues_from_washed_state():
     assert tr.model.state.washes[0]['cycle'] == 1
     feed(tr, profile_stream(start_ns=T0 + dur * 10**9)[1])
     ref = HpcFoulingModel(ENGINE)
-    ref.advance(d1)
+    ref.advance(d1 / MG_PER_KG)
     ref.wash(0.4)
-    want = ref.advance(tr.flights[1]['dose_mg'])
+    want = ref.advance(tr.flights[1]['dose_mg'] / MG_PER_KG)
     assert_allclose(tr.result().stator_mg, want.stator_mg, rtol=1e-12)
     assert_allclose(tr.result().rotor_mg, want.rotor_mg, rtol=1e-12)
 
@@ -322,7 +322,7 @@ def test_consistency_cycles_to_threshold_vs_scenarios_and_decreases():
     values = []
     dur = int(PROFILE.duration_s(ENVS['RAK']))  # next flight starts at the parked sample
     for k in range(4):
-        want = cycles_to_threshold(tr.model.chain, tr.model.state, ret, 0.0025)
+        want = cycles_to_threshold(tr.model.chain, tr.model.state, ret / MG_PER_KG, 0.0025)
         assert tr.cycles_to_threshold() == want
         values.append(want)
         feed(tr, profile_stream(start_ns=T0 + k * dur * 10**9)[1])

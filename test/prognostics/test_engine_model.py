@@ -12,8 +12,9 @@ from progpy.state_estimators import ParticleFilter, UnscentedKalmanFilter
 from progpy.uncertain_data import MultivariateNormalDist
 
 from hpcfoul_ros.cli import chain_table
-from hpcfoul_ros.core.drivers.model import MG, HpcFoulingModel
+from hpcfoul_ros.core.drivers.model import HpcFoulingModel
 from hpcfoul_ros.core.errors import HpcFoulError
+from hpcfoul_ros.core.units import MG_PER_KG
 from hpcfoul_ros.prognostics.engine_model import MASS_STATES, HpcFoulingPrognosticsModel
 
 # DESIGN.md s.4: the RAK dose set that reproduces the paper's milestones [mg].
@@ -41,7 +42,7 @@ def test_deterministic_trajectory_equals_chain(model):
     doses = _doses()
 
     def load(t, x=None):
-        return model.InputContainer({'dose_kg': doses[min(int(t), doses.size - 1)] * MG})
+        return model.InputContainer({'dose_kg': doses[min(int(t), doses.size - 1)] / MG_PER_KG})
 
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')
@@ -53,12 +54,12 @@ def test_deterministic_trajectory_equals_chain(model):
     np.testing.assert_allclose(de, ref['delta_eta'], rtol=0, atol=1e-12)
     last = res.states[-1]
     for j in range(4):
-        assert abs(last[f'stator_kg_{j + 1}'] - ref[f'stator_mg_{j + 1}'][-1] * MG) <= 1e-15
-        assert abs(last[f'rotor_kg_{j + 1}'] - ref[f'rotor_mg_{j + 1}'][-1] * MG) <= 1e-15
+        assert abs(last[f'stator_kg_{j + 1}'] - ref[f'stator_mg_{j + 1}'][-1] / MG_PER_KG) <= 1e-15
+        assert abs(last[f'rotor_kg_{j + 1}'] - ref[f'rotor_mg_{j + 1}'][-1] / MG_PER_KG) <= 1e-15
 
 
 def test_simulate_to_threshold_stops_at_wash_due(model):
-    dose = RAK['JJA'] * MG
+    dose = RAK['JJA'] / MG_PER_KG
 
     def load(t, x=None):
         return model.InputContainer({'dose_kg': dose})
@@ -75,9 +76,10 @@ def test_simulate_to_threshold_stops_at_wash_due(model):
 
 def test_exposure_multiplies_the_dose(model):
     x = model.initial_state(log_exposure=np.log(1.7))
-    u = model.InputContainer({'dose_kg': 500 * MG})
+    u = model.InputContainer({'dose_kg': 500 / MG_PER_KG})
     a = model.next_state(x, u, 1.0)
-    b = model.next_state(model.initial_state(), model.InputContainer({'dose_kg': 850 * MG}), 1.0)
+    b = model.next_state(model.initial_state(),
+                         model.InputContainer({'dose_kg': 850 / MG_PER_KG}), 1.0)
     np.testing.assert_allclose(a.matrix[:8], b.matrix[:8], rtol=1e-14)
     assert a['log_exposure'] == pytest.approx(np.log(1.7))
 
@@ -87,7 +89,7 @@ def test_vectorised_rows_equal_single_rows(model):
     rows = np.zeros((9, 5))
     rows[8] = rng.normal(0, 0.4, 5)
     x = model.StateContainer(rows)
-    u = model.InputContainer({'dose_kg': 700 * MG})
+    u = model.InputContainer({'dose_kg': 700 / MG_PER_KG})
     for _ in range(30):
         x = model.next_state(x, u, 1.0)
     out = model.output(x)['delta_eta']
@@ -102,7 +104,7 @@ def test_vectorised_rows_equal_single_rows(model):
 def test_wash_is_the_node_rule(model):
     eng = HpcFoulingModel()
     for _ in range(200):
-        eng.advance(600.0)
+        eng.advance(600.0 / MG_PER_KG)
     x = model.initial_state(eng.state.stator_kg, eng.state.rotor_kg, 0.3)
     eng.wash(0.8)
     y = model.wash(x, 0.8)
@@ -133,7 +135,7 @@ def _prior(m):
 def test_runs_unchanged_under_progpy_estimators_and_predictor():
     # ProgPy's own UKF, PF and MonteCarlo, called as their docs show.
     m = HpcFoulingPrognosticsModel()
-    u = m.InputContainer({'dose_kg': 800 * MG})
+    u = m.InputContainer({'dose_kg': 800 / MG_PER_KG})
     truth = m.initial_state(log_exposure=np.log(1.5))
     np.random.seed(3)
     with warnings.catch_warnings():

@@ -12,7 +12,7 @@ import psutil
 from numpy.testing import assert_allclose
 
 from hpcfoul_ros.core import ChainModel, HpcFoulingModel
-from hpcfoul_ros.core.drivers.model import MG
+from hpcfoul_ros.core.units import MG_PER_KG
 from test.core.test_deposition import reference_chain
 
 N_FLIGHTS = 100_000
@@ -46,9 +46,9 @@ def test_100k_flights_conserve_mass_and_memory_stays_flat():
     rss = []
     proc = psutil.Process()
     for i, d in enumerate(doses, start=1):
-        r = model.advance(float(d))
-        block_in.append(float(d) * MG)
-        block_exit.append(r.exit_dose_mg * MG)
+        r = model.advance(float(d) / MG_PER_KG)
+        block_in.append(float(d) / MG_PER_KG)
+        block_exit.append(r.exit_dose_mg / MG_PER_KG)
         if i % WASH_EVERY == 0:
             inlet.append(math.fsum(block_in))
             exits.append(math.fsum(block_exit))
@@ -84,11 +84,11 @@ def test_no_drift_20k_flights_without_a_wash_against_50_digit_transcription():
     ref = reference_chain(doses)
     model = HpcFoulingModel(chain=ChainModel())
     for n, d in enumerate(doses):
-        model.advance(d)
+        model.advance(d / MG_PER_KG)
         if n % 1000 == 999:
             m_s, m_r, _ = ref[n]
             assert_allclose(np.asarray(model.state.stator_kg) * 1e3, m_s, rtol=1e-12)
             assert_allclose(np.asarray(model.state.rotor_kg) * 1e3, m_r, rtol=1e-12)
-    exit_kg = math.fsum(e for _, _, e in ref) * MG
+    exit_kg = math.fsum(e for _, _, e in ref) / MG_PER_KG
     assert math.isclose(model.state.exit_dose_kg, exit_kg, rel_tol=SUM_RTOL)
-    assert math.isclose(model.state.inlet_dose_kg, math.fsum(doses) * MG, rel_tol=SUM_RTOL)
+    assert math.isclose(model.state.inlet_dose_kg, math.fsum(doses) / MG_PER_KG, rel_tol=SUM_RTOL)

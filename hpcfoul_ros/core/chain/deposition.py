@@ -157,26 +157,26 @@ def deposit(k: DepositionConstants, stator_kg: np.ndarray, rotor_kg: np.ndarray,
                                   np.maximum)
     for j, (ns, ms_inf, neg_ks, nr, mr_inf, gamma_rs) in enumerate(k.stage_rows):
         m_s = stator_kg[j]
-        div(c, neg_ks, out=t)                           # -C_j / (n_s tau)
-        np.expm1(t, out=t)                              # exp(-C / n_s tau) - 1
-        sub(m_s, ms_inf, out=a)
-        mul(a, ns, out=a)                               # Eq. (stator) minus m_s:
-        mul(a, t, out=a)                                # n_s (M - m_s)(1 - exp(.))
+        div(c, neg_ks, t)                           # -C_j / (n_s tau)
+        np.expm1(t, t)                              # exp(-C / n_s tau) - 1
+        sub(m_s, ms_inf, a)
+        mul(a, ns, a)                               # Eq. (stator) minus m_s:
+        mul(a, t, a)                                # n_s (M - m_s)(1 - exp(.))
         hi(a, _ZERO, out=a)                             # Eq. (clip)
         lo(a, c, out=a)
-        sub(c, a, out=c)
-        div(a, ns, out=a)
-        add(m_s, a, out=m_s)
+        sub(c, a, c)
+        div(a, ns, a)
+        add(m_s, a, m_s)
         m_r = rotor_kg[j]
-        mul(m_s, gamma_rs, out=a)                       # Eq. (rotor)
+        mul(m_s, gamma_rs, a)                       # Eq. (rotor)
         lo(a, mr_inf, out=a)
-        sub(a, m_r, out=a)
-        mul(a, nr, out=a)
+        sub(a, m_r, a)
+        mul(a, nr, a)
         hi(a, _ZERO, out=a)
         lo(a, c, out=a)
-        sub(c, a, out=c)                                # Eq. (throughdose)
-        div(a, nr, out=a)
-        add(m_r, a, out=m_r)
+        sub(c, a, c)                                # Eq. (throughdose)
+        div(a, nr, a)
+        add(m_r, a, m_r)
     return c
 
 
@@ -200,7 +200,7 @@ def normalised_deposition(k: DepositionConstants, stator_kg: np.ndarray,
     stator_kg, rotor_kg : numpy.ndarray
         Per-blade masses, stage-major (4, E) [kg].
     out, work : numpy.ndarray, optional
-        (4, E) result buffer and (E,) scratch buffer.
+        (4, E) result and scratch buffers.
 
     Returns
     -------
@@ -211,10 +211,9 @@ def normalised_deposition(k: DepositionConstants, stator_kg: np.ndarray,
     """
     f_s, f_r = k.fprogress_rows
     f = np.empty(stator_kg.shape) if out is None else out
-    t = np.empty(stator_kg.shape[1:]) if work is None else work
-    for j in range(stator_kg.shape[0]):
-        fj = f[j]
-        np.multiply(stator_kg[j], f_s[j], out=fj)
-        np.multiply(rotor_kg[j], f_r[j], out=t)
-        np.add(fj, t, out=fj)
-    return np.clip(f, _ZERO, _ONE, out=f)
+    t = np.empty(stator_kg.shape) if work is None else work
+    np.multiply(stator_kg, f_s, f)
+    np.multiply(rotor_kg, f_r, t)
+    np.add(f, t, f)
+    np.maximum(f, _ZERO, out=f)
+    return np.minimum(f, _ONE, out=f)

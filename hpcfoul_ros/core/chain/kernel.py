@@ -60,7 +60,7 @@ def _poly_product(roots_shift: list[Fraction]) -> list[Fraction]:
     return out
 
 DEFAULT_BLOCK = 16384  # engines per pass; ~12 work vectors of <= 128 KiB each
-_N_WORK = 13  # t, a | f (4) | d (4) | u, temp, num, den; row 0 doubles as Layer-2 scratch
+_N_WORK = 26  # t, f (4; row 1 is Layer-2 scratch) | d (4) | u, -, q, dv | pi (4) | tau (5) | x (4)
 
 
 class ChainKernel:
@@ -176,7 +176,7 @@ class ChainKernel:
         self._inv_rise0 = np.array([float(1 / rise0)])
         self._eta0a = np.array([self._eta0])
         # As (1,) arrays: numpy's array path is the fast one for E = 1 as well.
-        self._l4 = tuple([np.array([v]) for v in x] for x in (
+        self._l4 = tuple(np.array(x, float).reshape(K, 1) for x in (
             self._pc1, self._pc2, self._dt1, self._t0, self._p0, self._b0))
         self._h = [np.array([v]) for v in self._h]
         self._g = [np.array([v]) for v in self._g]
@@ -259,7 +259,7 @@ class ChainKernel:
             w = self._work(sl.stop - sl.start)
             fb = w[1:5] if f is None else f[:, sl]
             db = w[5:9] if d is None else d[:, sl]
-            normalised_deposition(self.constants, stator_kg[:, sl], rotor_kg[:, sl], fb, w[0])
+            normalised_deposition(self.constants, stator_kg[:, sl], rotor_kg[:, sl], fb, w[22:26])
             deterioration_driver(fb, self.exponent, out=db)
             self._eta_from_d(db, eta[sl], w, None if delta_eta is None else delta_eta[sl])
         return eta
@@ -287,7 +287,7 @@ class ChainKernel:
             deposit(k, s, r, dose_kg[sl], out[sl], w[:2])
             fb = w[1:5] if f is None else f[:, sl]
             db = w[5:9] if d is None else d[:, sl]
-            normalised_deposition(k, s, r, fb, w[0])
+            normalised_deposition(k, s, r, fb, w[22:26])
             deterioration_driver(fb, self.exponent, out=db)
             self._eta_from_d(db, eta[sl], w, None if delta_eta is None else delta_eta[sl])
         return out, eta
@@ -352,51 +352,49 @@ class ChainKernel:
         and eta = eta0 (1 + g Q) / (1 + tau / rise0) with g = P0 / (P0 - 1).
         ``delta`` (n,), when given, receives eta - eta0 [-].
         """
-        t, u, tau, q = w[0], w[9], w[10], w[11]
+        t, u = w[0], w[9]
         dv = w[12] if delta is None else delta
         mul, add, sub, div = np.multiply, np.add, np.subtract, np.divide
         pc1, pc2, dt1, t0, p0, b0 = self._l4
         one = _ONE
-        d0 = d[0]
-        mul(d0, pc2[0], out=q)
-        add(q, pc1[0], out=q)
-        mul(q, d0, out=q)
-        div(q, b0[0], out=q)                             # eps_1 (T_1 = T0_1 = T_t25)
-        mul(d0, dt1[0], out=tau)
+        eps, taus, x = w[13:17], w[17:22], w[22:26]
+        mul(d, pc2, eps)
+        add(eps, pc1, eps)
+        mul(eps, d, eps)                                 # p_j(d) - p0_j
+        mul(eps, t0, eps)
+        mul(d, dt1, x)                                   # dt_j(d) - dt0_j, Eq. (Tout)
+        taus[0] = 0.0
+        np.add.accumulate(x, 0, None, taus[1:])          # tau_j = T_j - T0_j (inlet)
+        tin = taus[:-1]
+        mul(tin, p0, x)
+        sub(eps, x, eps)                                 # (p - p0) T0 - p0 (T - T0)
+        add(tin, t0, x)                                  # T_j
+        mul(x, b0, x)
+        div(eps, x, eps)                                 # eps_j = B_j / B0_j - 1
+        q = eps[0]
         for j in range(1, self.n_stages):
-            dj = d[j]
-            mul(dj, pc2[j], out=t)
-            add(t, pc1[j], out=t)
-            mul(t, dj, out=t)                            # p_j - p0_j
-            mul(t, t0[j], out=t)
-            mul(tau, p0[j], out=u)
-            sub(t, u, out=t)                             # (p - p0) T0 - p0 (T - T0)
-            add(tau, t0[j], out=u)                       # T_j
-            mul(u, b0[j], out=u)
-            div(t, u, out=t)                             # eps_j
-            add(q, one, out=u)
-            mul(u, t, out=u)
-            add(q, u, out=q)                             # 1 + Q <- (1 + Q)(1 + eps_j)
-            mul(dj, dt1[j], out=u)
-            add(tau, u, out=tau)                         # Eq. (Tout)
+            add(q, one, u)
+            mul(u, eps[j], u)
+            add(q, u, q)                                 # 1 + Q <- (1 + Q)(1 + eps_j)
+        tau = taus[-1]
         h, g = self._h, self._g
-        mul(tau, h[-1], out=t)
+        mul(tau, h[-1], t)
         for hk in h[-2::-1]:
-            add(t, hk, out=t)
-            mul(t, tau, out=t)
-        mul(tau, g[-1], out=u)
+            add(t, hk, t)
+            mul(t, tau, t)
+        mul(tau, g[-1], u)
         for gk in g[-2:0:-1]:
-            add(u, gk, out=u)
-            mul(u, tau, out=u)
-        add(u, g[0], out=u)
-        div(t, u, out=t)                                 # clean stages' eps
-        add(q, one, out=u)
-        mul(u, t, out=u)
-        add(q, u, out=q)
-        mul(tau, self._inv_rise0, out=u)                 # rho = tau / rise0
-        mul(q, self._gain, out=dv)
-        sub(dv, u, out=dv)
-        add(u, one, out=u)
-        div(dv, u, out=dv)
-        mul(dv, self._eta0a, out=dv)                     # eta - eta0
-        return add(dv, self._eta0a, out=eta)
+            add(u, gk, u)
+            mul(u, tau, u)
+        add(u, g[0], u)
+        div(t, u, t)                                     # clean stages' eps
+        add(q, one, u)
+        mul(u, t, u)
+        add(q, u, q)
+        mul(tau, self._inv_rise0, u)                     # rho = tau / rise0
+        mul(q, self._gain, dv)
+        sub(dv, u, dv)
+        add(u, one, u)
+        div(dv, u, dv)
+        mul(dv, self._eta0a, dv)                         # eta - eta0
+        return add(dv, self._eta0a, eta)

@@ -53,6 +53,7 @@ from ..chain.flight_profile import FlightProfile
 from ..chain.kernel import ChainKernel
 from ..chain.parameters import EngineParameters
 from ..errors import HpcFoulError, check_choice
+from ..units import MG_PER_KG
 from .calibration_config import (
     PARAMETERS,
     STAGES,
@@ -63,7 +64,6 @@ from .calibration_config import (
     load_calibration_config,
     with_parameters,
 )
-from .model import MG
 from .scenarios import (
     MilestoneTracker,
     geometric_mean,
@@ -142,7 +142,7 @@ def simulate_grid(engines: Sequence[EngineParameters], dose_by_season_mg: Mappin
     """
     engines = list(engines)
     n_sets = len(engines)
-    table = window_dose_table(dose_by_season_mg) * MG  # (W, 4) kg
+    table = window_dose_table(dose_by_season_mg) / MG_PER_KG  # (W, 4) kg
     n_win = table.shape[0]
     scale = np.ones(n_sets) if dose_scale is None else np.asarray(dose_scale, float)
     kernel = ChainKernel.per_engine(engines, n_win)
@@ -170,7 +170,7 @@ def annualised_trajectories(engine: EngineParameters, dose_by_season_mg: Mapping
     One Layer-2 run (beta_star does not affect deposition); the curves are the
     geometric mean over the season windows (DESIGN.md s.3).
     """
-    table = window_dose_table(dose_by_season_mg) * MG
+    table = window_dose_table(dose_by_season_mg) / MG_PER_KG
     n_win = table.shape[0]
     kernel = ChainKernel(engine)
     season_pos = window_season(0, np.arange(n_flights), flights_per_season)

@@ -17,10 +17,10 @@ import numpy as np
 from ..chain.kernel import ChainKernel
 from ..chain.parameters import EngineParameters, default_engine
 from ..errors import HpcFoulError, check_finite_array, check_range
+from ..units import MG_PER_KG
 
 __all__ = ['ChainModel', 'EngineState', 'FlightResult', 'HpcFoulingModel', 'Performance']
 
-MG = 1e-6  # kg per mg
 N_STAGES = 4
 
 
@@ -121,18 +121,55 @@ class ChainModel:
 
 @dataclass(frozen=True)
 class FlightResult:
-    """One applied flight (cycle) and the state it left."""
+    """One applied flight (cycle) and the state it left, in SI.
+
+    Attributes
+    ----------
+    cycle : int
+        Flights applied so far [-].
+    dose_kg, exit_dose_kg : float
+        HPC inlet dose of the flight and the dose leaving stage 4 [kg].
+    stator_kg, rotor_kg : tuple of float
+        Per-blade masses of the four stages [kg].
+    f, d : tuple of float
+        Normalised deposition and deterioration driver per stage [-].
+    eta_hpc, delta_eta, d_overall : float
+        Overall efficiency, its change from clean, normalised deterioration [-].
+
+    The ``*_mg`` properties are the milligram views the edges (diagnostics keys, CSV,
+    CLI tables) print, via the one conversion constant :data:`~..units.MG_PER_KG`.
+    """
 
     cycle: int
-    dose_mg: float
-    exit_dose_mg: float
-    stator_mg: tuple[float, ...]  # per blade
-    rotor_mg: tuple[float, ...]  # per blade
+    dose_kg: float
+    exit_dose_kg: float
+    stator_kg: tuple[float, ...]  # per blade
+    rotor_kg: tuple[float, ...]  # per blade
     f: tuple[float, ...]
     d: tuple[float, ...]
     eta_hpc: float
     delta_eta: float
     d_overall: float
+
+    @property
+    def dose_mg(self) -> float:
+        """HPC inlet dose of the flight [mg] (edge view)."""
+        return self.dose_kg * MG_PER_KG
+
+    @property
+    def exit_dose_mg(self) -> float:
+        """Dose leaving stage 4 [mg] (edge view)."""
+        return self.exit_dose_kg * MG_PER_KG
+
+    @property
+    def stator_mg(self) -> tuple[float, ...]:
+        """Per-blade stator masses [mg] (edge view)."""
+        return tuple(x * MG_PER_KG for x in self.stator_kg)
+
+    @property
+    def rotor_mg(self) -> tuple[float, ...]:
+        """Per-blade rotor masses [mg] (edge view)."""
+        return tuple(x * MG_PER_KG for x in self.rotor_kg)
 
 
 @dataclass
@@ -222,38 +259,70 @@ class HpcFoulingModel:
         cached = self._perf_cache
         if cached is None or cached[0] is not self.chain or cached[1] != key:
             s, r = self._arrays()
-            f = np.empty((N_STAGES, 1))
-            d = np.empty((N_STAGES, 1))
-            de = np.empty(1)
-            eta = float(self.chain.kernel.performance(s, r, None, f, d, de)[0])
-            delta = float(de[0])
-            cached = (self.chain, key, Performance(f[:, 0], d[:, 0], eta, delta,
-                                                   delta / self.chain.delta_eta_inf))
-            self._perf_cache = cached
+            cached = self._read_out(s, r, key, None)
         p = cached[2]
         return Performance(p.f.copy(), p.d.copy(), p.eta_hpc, p.delta_eta, p.d_overall)
 
-    def result(self, dose_mg: float = 0.0, exit_dose_mg: float = 0.0) -> FlightResult:
-        """The current state as a :class:`FlightResult` for the last cycle."""
+    def _read_out(self, s: np.ndarray, r: np.ndarray, key: tuple[Any, ...],
+                  dose_kg: np.ndarray | None) -> tuple[Any, ...]:
+        """Kernel read-out of (4, 1) arrays (after one flight of ``dose_kg`` if given)."""
+        f = np.empty((N_STAGES, 1))
+        d = np.empty((N_STAGES, 1))
+        de = np.empty(1)
+        kern = self.chain.kernel
+        if dose_kg is None:
+            eta = kern.performance(s, r, None, f, d, de)
+        else:
+            eta = kern.advance(s, r, dose_kg, dose_kg, None, f, d, de)[1]
+            key = (tuple(s[:, 0].tolist()), tuple(r[:, 0].tolist()))
+        delta = float(de[0])
+        cached = (self.chain, key, Performance(f[:, 0], d[:, 0], float(eta[0]), delta,
+                                               delta / self.chain.delta_eta_inf))
+        self._perf_cache = cached
+        return cached
+
+    def result(self, dose_kg: float = 0.0, exit_dose_kg: float = 0.0) -> FlightResult:
+        """The current state as a :class:`FlightResult` for the last cycle.
+
+        Parameters
+        ----------
+        dose_kg, exit_dose_kg : float
+            The last flight's inlet and exit dose to report [kg].
+
+        Returns
+        -------
+        FlightResult
+            Cycle count, state [kg] and read-out [-].
+        """
         p = self.performance()
         return FlightResult(
-            self.state.cycles, dose_mg, exit_dose_mg,
-            tuple(x / MG for x in self.state.stator_kg),
-            tuple(x / MG for x in self.state.rotor_kg),
+            self.state.cycles, dose_kg, exit_dose_kg,
+            tuple(self.state.stator_kg), tuple(self.state.rotor_kg),
             tuple(p.f.tolist()), tuple(p.d.tolist()), float(p.eta_hpc),
             float(p.delta_eta), float(p.d_overall))
 
-    def advance(self, dose_mg: float) -> FlightResult:
-        """Apply one flight with HPC inlet dose ``dose_mg`` [mg]; the state is kept on error."""
-        dose_mg = check_range('dose_mg', dose_mg, 0.0)
+    def advance(self, dose_kg: float) -> FlightResult:
+        """Apply one flight through the kernel (E = 1); the state is kept on error.
+
+        Parameters
+        ----------
+        dose_kg : float
+            HPC inlet dose of the flight [kg], finite and >= 0.
+
+        Returns
+        -------
+        FlightResult
+            The flight and the state it left.
+        """
+        dose_kg = check_range('dose_kg', dose_kg, 0.0)
         s, r = self._arrays()
-        c = np.array([dose_mg * MG])
-        self.chain.kernel.step(s, r, c, c)
-        self._store(s, r)
+        c = np.array([dose_kg])
+        key = self._read_out(s, r, (), c)[1]  # one kernel pass: flight, then read-out
+        self.state.stator_kg, self.state.rotor_kg = list(key[0]), list(key[1])
         self.state.cycles += 1
-        self.state.inlet_dose_kg += dose_mg * MG
+        self.state.inlet_dose_kg += dose_kg
         self.state.exit_dose_kg += float(c[0])
-        return self.result(dose_mg, float(c[0]) / MG)
+        return self.result(dose_kg, float(c[0]))
 
     def captured_kg(self) -> float:
         """Total mass on all blades of the four stages [kg]."""
@@ -268,7 +337,7 @@ class HpcFoulingModel:
         self._store(s, r)
         self.state.washed_kg += removed
         entry: dict[str, Any] = {'cycle': self.state.cycles, 'recovery_fraction': frac,
-                                 'removed_mg': removed / MG}
+                                 'removed_mg': removed * MG_PER_KG}  # state-file field (edge)
         if stamp_ns is not None:
             entry['stamp_ns'] = int(stamp_ns)
         self.state.washes.append(entry)

@@ -20,7 +20,8 @@ from ..chain.engine_flow import MassFlowModel
 from ..chain.environment import SEASONS, EnvironmentSet, season_index
 from ..chain.flight_profile import FlightProfile
 from ..errors import HpcFoulError, check_finite_array, check_range
-from .model import MG, N_STAGES, ChainModel, EngineState
+from ..units import MG_PER_KG
+from .model import N_STAGES, ChainModel, EngineState
 
 __all__ = [
     'MILESTONE_LEVELS',
@@ -301,7 +302,7 @@ def annualised(chain: ChainModel, dose_by_season_mg: Mapping[str, float],
     n = n_flights or 4 * flights_per_season
     while True:
         doses = np.stack([season_window_doses(dose_by_season_mg, s, n, flights_per_season)
-                          for s in SEASONS]) * MG
+                          for s in SEASONS]) / MG_PER_KG
         run = chain.run(doses)
         ms = milestones(run['d_overall'])
         if n_flights is not None or np.all(ms > 0) or n >= max_flights:
@@ -309,7 +310,7 @@ def annualised(chain: ChainModel, dose_by_season_mg: Mapping[str, float],
         n = min(2 * n, max_flights)
     k = chain.constants
     mean_dep = ((k.stator_count * run['stator_kg'] + k.rotor_count * run['rotor_kg'])
-                / (k.stator_count + k.rotor_count) / MG)
+                / (k.stator_count + k.rotor_count) * MG_PER_KG)
     names = [f'N{lv}' for lv in MILESTONE_LEVELS]
     window = {s: {nm: int(v) for nm, v in zip(names, ms[i])} for i, s in enumerate(SEASONS)}
     annual = {}
@@ -322,7 +323,7 @@ def annualised(chain: ChainModel, dose_by_season_mg: Mapping[str, float],
         run['delta_eta'])
 
 
-def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_mg: float,
+def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_kg: float,
                         threshold_delta_eta: float, max_cycles: int = 10_000_000) -> float:
     """Flights left until the loss ``-delta_eta`` reaches ``threshold_delta_eta``.
 
@@ -333,7 +334,7 @@ def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_mg: float,
     of dose kD, so the answer is found exactly by bisection; otherwise flights are
     simulated one by one.
     """
-    dose_mg = check_range('dose_mg', dose_mg, 0.0)
+    dose_kg = check_range('dose_kg', dose_kg, 0.0)
     thr = check_range('wash_threshold_delta_eta', threshold_delta_eta, 0.0, 1.0,
                       low_inclusive=False)
     kern = chain.kernel
@@ -343,12 +344,12 @@ def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_mg: float,
     def loss_after(k: np.ndarray) -> np.ndarray:
         k = np.asarray(k, dtype=float)
         s, r = np.repeat(s0, k.size, 1), np.repeat(r0, k.size, 1)
-        kern.step(s, r, k * (dose_mg * MG))
+        kern.step(s, r, k * dose_kg)
         return -kern.delta_eta(s, r)
 
     if -kern.delta_eta(s0, r0)[0] >= thr:
         return 0.0
-    if dose_mg == 0.0 or -kern.delta_eta_inf < thr:
+    if dose_kg == 0.0 or -kern.delta_eta_inf < thr:
         return math.inf
     if kern.constants.path_independent:
         if loss_after(np.array([max_cycles]))[0] < thr:
@@ -367,7 +368,7 @@ def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_mg: float,
     c = np.empty(1)
     loss = np.empty(1)
     for k in range(1, max_cycles + 1):
-        c[0] = dose_mg * MG
+        c[0] = dose_kg
         kern.step(s, r, c, c)
         if -kern.delta_eta(s, r, loss)[0] >= thr:
             return float(k)

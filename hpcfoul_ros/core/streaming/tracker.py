@@ -44,6 +44,7 @@ from ..chain.parameters import EngineParameters
 from ..drivers.model import EngineState, FlightResult, HpcFoulingModel
 from ..drivers.scenarios import cycles_to_threshold
 from ..errors import HpcFoulError, check_choice, check_range
+from ..units import MG_PER_KG
 from .held_dose import PHASE_INDEX, HeldDoseIntegrator, accumulate_mg, add_phase_doses
 from .settings import (
     INPUT_LIMITS,
@@ -490,11 +491,12 @@ class EngineTracker:
     def _touchdown(self, stamp_ns: int) -> FlightResult:
         self.flush()
         dose = self._flight_dose_mg
-        result = self.model.advance(dose)
+        result = self.model.advance(dose / MG_PER_KG)
         self.last_flight_dose_mg = dose
         self._flight_dose_mg = 0.0
         self._phase_dose_mg = dict.fromkeys(PHASES, 0.0)
-        self.flights.append({'cycle': result.cycle, 'dose_mg': dose, 'touchdown_ns': stamp_ns,
+        self.flights.append({'cycle': result.cycle, 'dose_mg': result.dose_mg,
+                             'touchdown_ns': stamp_ns,
                              'airport': self.airport, 'season': self.season})
         self._ctt_cache = None
         return result
@@ -502,7 +504,7 @@ class EngineTracker:
     # ------------------------------------------------------------ read-outs
     def result(self) -> FlightResult:
         """The current deposition state as a :class:`FlightResult` (last cycle's numbers)."""
-        return self.model.result(self.last_flight_dose_mg)
+        return self.model.result(self.last_flight_dose_mg / MG_PER_KG)
 
     def wash(self, stamp_ns: int | None = None) -> float:
         """Record a compressor wash (``wash_recovery_fraction``); mass removed [kg]."""
@@ -540,7 +542,7 @@ class EngineTracker:
                self.config.wash_threshold_delta_eta)
         if self._ctt_cache is not None and self._ctt_cache[0] == key:
             return self._ctt_cache[1]
-        value = cycles_to_threshold(self.model.chain, st, self.return_flight_dose_mg(),
+        value = cycles_to_threshold(self.model.chain, st, self.return_flight_dose_mg() / MG_PER_KG,
                                     self.config.wash_threshold_delta_eta)
         self._ctt_cache = (key, value)
         return value
