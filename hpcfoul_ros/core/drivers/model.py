@@ -1,10 +1,12 @@
 """The chain model: Layers 2-4 on a deposition state, for one engine or many.
 
-:class:`ChainModel` holds one parameter set with its precomputed constants and
-advances state arrays of shape (engines, 4) by one flight per call.
-:class:`EngineState` is one engine's state as plain, serialisable data and
-:class:`HpcFoulingModel` advances it flight by flight (what the node, replay
-and the CLI use).
+Paper: "A Forward Model for Route- and Season-Dependent High-Pressure Compressor
+Efficiency Deterioration in Turbofan Engines", Eqs. (stator) .. (etaHPC), evaluated by
+the one kernel :class:`~hpcfoul_ros.core.chain.kernel.ChainKernel`.
+:class:`ChainModel` holds one parameter set and its kernel, for engine-major (E, 4)
+arrays and whole dose sequences. :class:`EngineState` is one engine's state as plain,
+serialisable data (SI) and :class:`HpcFoulingModel` advances it flight by flight through
+the kernel with E = 1 (what the node, replay and the CLI use).
 """
 
 from __future__ import annotations

@@ -5,6 +5,13 @@ DJF -> MAM -> JJA -> SON, ``flights_per_season`` flights each (default 360 =
 4 cycles/day x 90 days). Annualised milestone = geometric mean over the four
 windows of that window's milestone; annualised curves = geometric mean of the
 four curves. N_n = first cycle with d_overall >= n/100.
+
+Paper: "A Forward Model for Route- and Season-Dependent High-Pressure Compressor
+Efficiency Deterioration in Turbofan Engines", Sec. 4 (Table cycle_milestones, the
+route and season studies). This module is the only home of season windows
+(:func:`window_season`, :func:`season_window_doses`, :func:`window_dose_table`,
+:class:`SeasonWindowDoses`), milestone detection (:class:`MilestoneTracker`,
+:func:`milestones`) and the geometric-mean annualisation (:func:`geometric_mean`).
 """
 
 from __future__ import annotations
