@@ -30,7 +30,7 @@ import time
 import numpy as np
 
 from hpcfoul_ros.core.chain.kernel import ChainKernel
-from hpcfoul_ros.core.drivers.model import MG
+from hpcfoul_ros.core.units import MG_PER_KG
 from hpcfoul_ros.prognostics.engine_model import HpcFoulingPrognosticsModel
 from hpcfoul_ros.prognostics.estimator import EngineEstimator
 from hpcfoul_ros.prognostics.forecast import forecast_cycles, progpy_forecast
@@ -59,7 +59,7 @@ def main() -> int:
     est = EngineEstimator(model, 'ukf', seed=0)
     t0 = time.perf_counter()
     for n in range(doses.size):
-        est.flight(doses[n] * MG, float(eng.measured_delta_eta[n]))
+        est.flight(doses[n] / MG_PER_KG, float(eng.measured_delta_eta[n]))
     ukf_ms = (time.perf_counter() - t0) / doses.size * 1e3
     print(f'UKF update: {ukf_ms:.2f} ms per flight ({doses.size} flights, 9 states)',
           file=sys.stderr)
@@ -69,7 +69,7 @@ def main() -> int:
     n_eng, n_smp = args.engines, args.samples
     rows = np.tile(base, (n_eng, 1))
     rows[:, 8] += np.repeat(rng.normal(0.0, 0.2, n_eng), n_smp)
-    future = np.repeat(rng.choice(list(RAK.values()), n_eng), n_smp) * MG
+    future = np.repeat(rng.choice(list(RAK.values()), n_eng), n_smp) / MG_PER_KG
     walk = float(model['process_noise']['log_exposure'])
     kern = ChainKernel(model.kernel.chain.engine, block=min(rows.shape[0], 65536))
     t0 = time.perf_counter()

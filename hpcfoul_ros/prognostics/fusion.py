@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 
 from ..core.chain.kernel import ChainKernel
-from ..core.drivers.model import MG
 from ..core.errors import HpcFoulError, check_range
 from ..core.streaming.health import Assessment
 from ..core.streaming.residual_health import ResidualAlarm, residual_health, update_streak
+from ..core.units import MG_PER_KG
 from .engine_model import HpcFoulingPrognosticsModel
 from .estimator import EngineEstimator
 from .forecast import DEFAULT_DOSE_SCATTER_SD, forecast_cycles, quantiles
@@ -71,7 +71,7 @@ class LiveFusion:
 
     def flight(self, dose_mg: float) -> None:
         """A completed flight of nominal dose ``dose_mg`` [mg]: prediction step."""
-        self.est.flight(check_range('dose_mg', dose_mg, 0.0) * MG)
+        self.est.flight(check_range('dose_mg', dose_mg, 0.0) / MG_PER_KG)
         self._cache = None
 
     def measurement(self, delta_eta: float, sigma: float | None = None) -> float:
@@ -102,7 +102,7 @@ class LiveFusion:
         rng = np.random.default_rng(self.seed + self.est.cycles)
         x = self.est.state_samples(self.samples, rng)
         cyc = forecast_cycles(self._kernel, x, check_range('future_dose_mg', future_dose_mg, 0.0)
-                              * MG, float(self.model['wash_threshold_delta_eta']),
+                              / MG_PER_KG, float(self.model['wash_threshold_delta_eta']),
                               float(self.model['process_noise']['log_exposure']),
                               self.scatter_sd, rng)
         p05, p50, p95 = quantiles(cyc)

@@ -18,7 +18,7 @@ from progpy.predictors import ToEPredictionProfile
 from progpy.uncertain_data import UnweightedSamples
 
 from ..core.chain.kernel import ChainKernel
-from ..core.drivers.model import MG
+from ..core.units import MG_PER_KG
 from .engine_model import HpcFoulingPrognosticsModel
 from .estimator import EngineEstimator
 from .forecast import DEFAULT_DOSE_SCATTER_SD, forecast_cycles
@@ -42,16 +42,16 @@ def forecast_metrics(dose_mg: float = 600.0, multiplier: float = 1.4, *, kind: s
     walk = float(model['process_noise']['log_exposure'])
     rng = np.random.default_rng(seed)
     truth_row = np.r_[np.zeros(8), np.log(multiplier)][None, :]
-    toe_true = float(forecast_cycles(kern, truth_row, dose_mg * MG, thr, 0.0, 0.0, rng)[0])
+    toe_true = float(forecast_cycles(kern, truth_row, dose_mg / MG_PER_KG, thr, 0.0, 0.0, rng)[0])
     n = int(toe_true)
     eng = synthetic_engine(model.kernel, np.full(n, dose_mg), multiplier, noise_sd, rng)
     est = EngineEstimator(model, kind, seed=seed)
     profile = ToEPredictionProfile()
     for c in range(1, n):
-        est.flight(dose_mg * MG, float(eng.measured_delta_eta[c - 1]))
+        est.flight(dose_mg / MG_PER_KG, float(eng.measured_delta_eta[c - 1]))
         if c % every == 0:
             x = est.state_samples(samples, rng)
-            cyc = forecast_cycles(kern, x, dose_mg * MG, thr, walk, scatter_sd, rng)
+            cyc = forecast_cycles(kern, x, dose_mg / MG_PER_KG, thr, walk, scatter_sd, rng)
             profile.add_prediction(float(c), UnweightedSamples(
                 [{'wash_due': float(c + v)} for v in cyc]))
     gt = {'wash_due': toe_true}

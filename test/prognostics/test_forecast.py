@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from hpcfoul_ros.core.chain.kernel import ChainKernel
-from hpcfoul_ros.core.drivers.model import MG, EngineState
+from hpcfoul_ros.core.drivers.model import EngineState
 from hpcfoul_ros.core.drivers.scenarios import cycles_to_threshold
+from hpcfoul_ros.core.units import MG_PER_KG
 from hpcfoul_ros.prognostics.engine_model import HpcFoulingPrognosticsModel
 from hpcfoul_ros.prognostics.forecast import (
     dose_factors,
@@ -27,7 +28,7 @@ def model():
 def _state_after(model, n, dose_mg):
     s, r = np.zeros((1, 4)), np.zeros((1, 4))
     for _ in range(n):
-        s, r = model.kernel.step(s, r, np.array([dose_mg * MG]))
+        s, r = model.kernel.step(s, r, np.array([dose_mg / MG_PER_KG]))
     return s[0], r[0]
 
 
@@ -37,9 +38,9 @@ def test_noise_free_forecast_equals_core_cycles_to_threshold(model, n_done, dose
     s, r = _state_after(model, n_done, dose_mg)
     row = np.r_[s, r, math.log(mult)][None, :]
     k = ChainKernel(model.kernel.chain.engine, block=4)
-    got = forecast_cycles(k, row, dose_mg * MG, 0.0025, 0.0, 0.0, np.random.default_rng(0))
+    got = forecast_cycles(k, row, dose_mg / MG_PER_KG, 0.0025, 0.0, 0.0, np.random.default_rng(0))
     st = EngineState(n_done, s.tolist(), r.tolist())
-    want = cycles_to_threshold(model.kernel.chain, st, dose_mg * mult, 0.0025)
+    want = cycles_to_threshold(model.kernel.chain, st, dose_mg * mult / MG_PER_KG, 0.0025)
     assert got[0] == want
 
 
@@ -55,9 +56,9 @@ def test_fleet_forecast_rows_match_single_engine(model):
     states = np.zeros((3, 50, 9))
     states[..., 8] = rng.normal(0, 0.1, (3, 50))
     k = ChainKernel(model.kernel.chain.engine, block=150)
-    q = fleet_forecast(k, states, np.array([600, 1012, 188]) * MG, 0.0025, 0.0, 0.0, rng)
+    q = fleet_forecast(k, states, np.array([600, 1012, 188]) / MG_PER_KG, 0.0025, 0.0, 0.0, rng)
     for e, d in enumerate((600, 1012, 188)):
-        one = forecast_cycles(k, states[e], d * MG, 0.0025, 0.0, 0.0, rng)
+        one = forecast_cycles(k, states[e], d / MG_PER_KG, 0.0025, 0.0, 0.0, rng)
         np.testing.assert_array_equal(q[e], np.quantile(one, [0.05, 0.5, 0.95],
                                                         method='inverted_cdf'))
     assert q[1, 1] < q[0, 1] < q[2, 1]  # more dose, fewer flights
@@ -74,12 +75,12 @@ def test_progpy_montecarlo_gives_the_same_distribution(model):
     le = rng.normal(math.log(1.1), 0.08, n_mc + n_vec)
     rows = np.column_stack([np.tile(np.r_[s, r], (le.size, 1)), le])
     k = ChainKernel(model.kernel.chain.engine, block=n_vec)
-    vec = forecast_cycles(k, rows[n_mc:], 1012.0 * MG, 0.0025, 0.002, 0.5, rng)
-    mc = progpy_forecast(model, rows[:n_mc], 1012.0 * MG, 0.5, seed=11, horizon=5000)
+    vec = forecast_cycles(k, rows[n_mc:], 1012.0 / MG_PER_KG, 0.0025, 0.002, 0.5, rng)
+    mc = progpy_forecast(model, rows[:n_mc], 1012.0 / MG_PER_KG, 0.5, seed=11, horizon=5000)
     assert np.all(np.isfinite(mc)) and np.all(np.isfinite(vec))
     assert _same_distribution(mc, vec)
     # The check has power: a forecast without the walk and with 3x the scatter fails it.
-    wide = forecast_cycles(k, rows[n_mc:], 1012.0 * MG, 0.0025, 0.0, 1.5, rng)
+    wide = forecast_cycles(k, rows[n_mc:], 1012.0 / MG_PER_KG, 0.0025, 0.0, 1.5, rng)
     assert not _same_distribution(mc, wide)
 
 
