@@ -85,16 +85,19 @@ def start_client(workers: int, threads_per_worker: int, scheduler: str | None,
 
 
 class _Lock:
-    """Exclusive lock of ``DIR`` (``DIR/.fleet-replay.lock``): one fleet replay at a time."""
+    """Exclusive ``flock`` of a file held for the run: one fleet replay per ``--out`` and db.
 
-    def __init__(self, out: Path) -> None:
-        self.path = out / '.fleet-replay.lock'
-        self.fh = open(self.path, 'a')  # noqa: SIM115 - held for the run
+    ``flock`` locks are separate from SQLite's own (POSIX ``fcntl``) locks, and the kernel
+    drops them when the process dies, so a kill -9 leaves no stale lock.
+    """
+
+    def __init__(self, path: Path, option: str, *, create: bool) -> None:
+        self.fh = open(path, 'a' if create else 'rb')  # noqa: SIM115 - held for the run
         try:
             fcntl.flock(self.fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as err:
             self.fh.close()
-            raise HpcFoulError(f'--out {out}: another fleet-replay is running on it') from err
+            raise HpcFoulError(f'{option}: another fleet-replay is running on it') from err
 
     def release(self) -> None:
         self.fh.close()
@@ -158,9 +161,15 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
         (out_dir / 'engines').mkdir(exist_ok=True)
     except OSError as err:
         raise HpcFoulError(f'--out {out_dir}: cannot create ({err.strerror or err})') from err
-    lock = _Lock(out_dir)
+    lock = _Lock(out_dir / '.fleet-replay.lock', f'--out {out_dir}', create=True)
     run = FleetRun()
     registry = Registry(db)
+    try:
+        db_lock = _Lock(Path(db), f'--db {db}', create=False)
+    except HpcFoulError:
+        registry.close()
+        lock.release()
+        raise
     own_client = client is None
     try:
         queues: dict[str, list[BagEntry]] = {}
@@ -204,6 +213,7 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
             if cluster is not None:
                 cluster.close()
         registry.close()
+        db_lock.release()
         lock.release()
     run.seconds = time.perf_counter() - t_start
     return run

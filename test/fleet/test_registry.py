@@ -81,3 +81,24 @@ def test_wash_recorded_and_replay_continues_from_washed_state(tmp_path, archive,
     assert unwashed[-1]['cycles'] == 4 and washed > unwashed[-1]['delta_eta']
     res = hpcfoul('fleet-wash', '--db', str(db), '--serial', 'nope')
     assert res.returncode == 2 and "'nope' has no state" in res.stderr
+
+
+def test_second_run_on_same_out_or_db_is_refused(tmp_path, archive):
+    import fcntl
+
+    import pytest
+
+    from hpcfoul_ros.core.errors import HpcFoulError
+
+    jobs = read_manifest(write_manifest(tmp_path / 'm.csv', [
+        {'engine_serial': 'L1', 'bag': str(archive['rak0'])}]))
+    out, db = tmp_path / 'out', tmp_path / 'fleet.sqlite'
+    Registry(db).close()
+    out.mkdir()
+    for held, option in ((out / '.fleet-replay.lock', '--out'), (db, '--db')):
+        with open(held, 'a') as fh:  # another run holding it
+            fcntl.flock(fh, fcntl.LOCK_EX)
+            with pytest.raises(HpcFoulError, match=f'{option} .*another fleet-replay'):
+                run_fleet(jobs, out, db, {}, progress=False)
+    with Registry(db, readonly=True) as reg:
+        assert reg.serials() == []  # nothing was done
