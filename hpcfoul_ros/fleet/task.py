@@ -1,11 +1,10 @@
 """The per-bag work of a fleet replay, as a Dask worker runs it (DESIGN.md s.10).
 
 :func:`replay_bag_task` replays one bag of one engine from the state the previous
-bag left, through the project's single replay function
-(:func:`hpcfoul_ros.cli_bags.replay_bag`, the one ``hpcfoul replay`` uses), and
-returns plain data: the new tracker state and ``replay`` record, one row per flight
-(the touchdown checkpoint of the replay driver gives the state after each flight),
-and the summary. No physics and no replay loop live here. A bag the replay refuses
+bag left, through the project's one replay driver (:func:`hpcfoul_ros.replay.replay_bag`,
+the one ``hpcfoul replay`` and the node's bag mode use), and returns plain data: the new
+tracker state and ``replay`` record, one row per flight (the driver's per-flight
+results) and the summary. No physics and no replay loop live here. A bag the replay refuses
 (:class:`HpcFoulError`) comes back as ``{'ok': False, 'error': ...}``: the caller
 reports it for that engine and goes on.
 """
@@ -47,7 +46,7 @@ def warm_up(config: dict[str, Any]) -> int:
 
     ``client.run(warm_up, config)`` before a timed run keeps start-up out of the clock.
     """
-    from .. import bag, cli_bags  # noqa: F401 - imported for their start-up cost
+    from .. import bag, replay  # noqa: F401 - imported for their start-up cost
 
     worker_context(config)
     return os.getpid()
@@ -94,30 +93,19 @@ def replay_bag_task(config: dict[str, Any], bag: str, airport: str | None,
         ``pid``; when false: ``error``.
     """
     from ..bag import DEFAULT_TOPIC_MAP
-    from ..cli_bags import replay_bag
     from ..core.streaming.tracker import TrackerConfig
+    from ..replay import replay_bag
 
     t0 = time.perf_counter()
     c0 = time.process_time()
-    flights: list[dict[str, Any]] = []
-
-    def on_touchdown(trk: Any, record: dict) -> None:
-        res = trk.result()
-        last = trk.flights[-1]
-        flights.append({'cycle': int(last['cycle']), 'dose_mg': float(last['dose_mg']),
-                        'touchdown_ns': int(last['touchdown_ns']),
-                        'eta_hpc': float(res.eta_hpc), 'delta_eta': float(res.delta_eta),
-                        'd_overall': float(res.d_overall), 'airport': last.get('airport'),
-                        'season': last.get('season')})
-
     try:
         ctx = worker_context(config)
         config_kw: dict[str, Any] = {'season': 'auto'}
         if airport:
             config_kw['airport'] = airport
         tracker = replay_bag(bag, ctx, TrackerConfig(**config_kw),
-                             {k: k for k in DEFAULT_TOPIC_MAP}, state, replay,
-                             checkpoint=on_touchdown)
+                             {k: k for k in DEFAULT_TOPIC_MAP}, state, replay)
+        flights = [f.as_dict() for f in tracker.replay_outcome.flights]
         res = tracker.result()
         summary = {'cycles': int(tracker.model.state.cycles), 'eta_hpc': float(res.eta_hpc),
                    'delta_eta': float(res.delta_eta), 'd_overall': float(res.d_overall),
