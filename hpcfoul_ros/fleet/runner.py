@@ -199,6 +199,8 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
         run.rows = write_flights_parquet(registry, list(by_serial), out_dir / 'flights.parquet')
         for job in jobs:
             row = registry.engine(job.serial) or {}
+            if row.get('state') is not None:
+                _sync_state_file(out_dir, job, row)
             failures = [b for b in registry.bags(job.serial) if b['status'] == 'failed']
             run.engines[job.serial] = {
                 'cycles': int(row.get('cycles') or 0), 'eta_hpc': row.get('eta_hpc'),
@@ -217,6 +219,26 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
         lock.release()
     run.seconds = time.perf_counter() - t_start
     return run
+
+
+def _sync_state_file(out_dir: Path, job: EngineJob, row: dict[str, Any]) -> None:
+    """Rewrite the engine's state file if it is not the registry's state.
+
+    The registry is committed first, the file written after: a kill -9 between the two
+    leaves the file one batch behind, and the next run sets it right even when no bag is
+    left to replay.
+    """
+    from ..core.errors import StateFileError
+    from ..core.streaming.state_store import load_state, save_state
+
+    path = _state_path(out_dir, job)
+    try:
+        stored = load_state(path)
+    except StateFileError:
+        stored = None
+    if stored is None or stored.tracker != row['state'] or stored.replay != row['replay']:
+        save_state(path, job.serial, row['state'], row['replay'])
+
 
 def _drive(client: Any, queues: dict[str, list[BagEntry]], states: dict[str, tuple],
            by_serial: dict[str, EngineJob], config: dict[str, Any], out_dir: Path,

@@ -122,6 +122,13 @@ def test_rerun_skips_done_bags_and_adds_no_flight(tmp_path, client, archive):
 
     assert pd.read_parquet(out / 'flights.parquet').equals(pd.read_parquet(
         __import__('io').BytesIO(before)))
+    # a state file left behind (kill -9 between the registry commit and the file write)
+    # is set right by the next run even when no bag is left to replay
+    state_file = Path(first.engines['E1']['state_file'])
+    good = load_state(state_file)
+    state_file.write_text('{"damaged": true}')
+    _fleet(tmp_path, client, rows)
+    assert load_state(state_file).tracker == good.tracker
     # a new bag appended later continues the engine
     rows.append({'engine_serial': 'E1', 'bag': str(archive['rak2'])})
     third, _ = _fleet(tmp_path, client, rows)
