@@ -496,7 +496,7 @@ def test_state_file_unreadable_reset_and_params_file(graph, tmp_path):
         assert read_state(state)['engine_id'] == 'eng_a'
     finally:
         proc.send_signal(2)
-        out, _ = proc.communicate(timeout=20)
+        out, _ = proc.communicate(timeout=deadline(20))
     assert proc.returncode == 0, out
 
 
@@ -510,7 +510,7 @@ def test_ros2_run_layout_after_make_setup():
     exe = prefix / 'lib' / 'hpcfoul_ros' / 'fouling_node'
     assert marker.is_file() and exe.is_file() and os.access(exe, os.X_OK)
     r = subprocess.run([str(exe), '--ros-args', '-p', 'diagnostics_period_s:=-1.0'],
-                       env=ros_env(19), capture_output=True, text=True, timeout=60)
+                       env=ros_env(19), capture_output=True, text=True, timeout=deadline(60))
     assert r.returncode == 2 and 'diagnostics_period_s' in r.stderr
 
 
