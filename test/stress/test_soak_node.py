@@ -19,7 +19,7 @@ Checked over the whole run:
   small record per flight by design). Medians, not one early sample against the
   highest late one, so that when the garbage collector runs cannot decide the result;
   quarters of the samples, not of a wall-clock span, so a fast machine is no failure
-  (issue 15 item 3). A leak of even 100 bytes per sample is ~140 MB over 500 flights.
+  (issue 15 item 3). A leak of 100 bytes per sample is ~35 MB (705 samples a flight).
 """
 
 from __future__ import annotations
