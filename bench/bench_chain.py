@@ -13,6 +13,11 @@ season, and a lognormal flight-to-flight factor). The baseline is timed on a
 subset of engines (it is slow) and its numbers are checked against the core on
 that subset, flight by flight.
 
+The single-engine line (E = 1, what the node runs at each touchdown) times
+``HpcFoulingModel.advance`` on one engine's flights against ``FrozenSingleEngine``, a
+frozen copy of the pre-kernel advance kept here only as that baseline, in alternating
+rounds of the same run; masses must agree bit for bit.
+
 Usage: ``python bench/bench_chain.py [--quick] [--engines E] [--flights N]``.
 The last line of stdout is one JSON object.
 """

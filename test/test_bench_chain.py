@@ -57,3 +57,16 @@ def test_baseline_clean_and_saturated_efficiency(bench):
     clean = bench.baseline_eta(k, [0.0] * 4)
     assert round(clean, 3) == 0.901
     assert abs(bench.baseline_eta(k, [1.0] * 4) - clean + 0.00325) <= 2e-5
+
+
+def test_frozen_single_engine_baseline_equals_the_kernel_path(bench):
+    # The E = 1 line's baseline (the pre-kernel advance, frozen in the bench) must compute
+    # what HpcFoulingModel.advance computes: masses bit for bit, eta_HPC to 1e-12.
+    engine = default_engine()
+    doses, _ = bench.random_seasonal_doses(engine, 1, 300, seed=5)
+    seq = doses[:, 0].copy()
+    seq[7] = 0.0
+    seq[40] = 5.0  # far above saturation (Table depcap): the clips bind
+    line = bench.single_engine_line(engine, seq, rounds=1)
+    assert line['single_engine_masses_bit_identical']
+    assert line['single_engine_max_rel_diff_eta_hpc'] <= 1e-12

@@ -165,10 +165,27 @@ def simulate_grid(engines: Sequence[EngineParameters], dose_by_season_mg: Mappin
 def annualised_trajectories(engine: EngineParameters, dose_by_season_mg: Mapping[str, float],
                             n_flights: int, exponents: Sequence[float],
                             flights_per_season: int = 360) -> np.ndarray:
-    """Annualised d_overall(N), N = 1..n_flights, for each bridge exponent: (X, n_flights).
+    """Annualised d_overall(N), N = 1..n_flights, for each bridge exponent.
 
-    One Layer-2 run (beta_star does not affect deposition); the curves are the
-    geometric mean over the season windows (DESIGN.md s.3).
+    Parameters
+    ----------
+    engine : EngineParameters
+        Parameter set (its bridge exponent is replaced by each of ``exponents``).
+    dose_by_season_mg : mapping
+        Return-flight inlet dose per season [mg].
+    n_flights : int
+        Horizon [flights].
+    exponents : sequence of float
+        beta_star values [-].
+    flights_per_season : int
+        Season-window length [flights].
+
+    Returns
+    -------
+    numpy.ndarray
+        (X, n_flights) annualised d_overall [-]: one Layer-2 run (beta_star does not
+        affect deposition), read out by the kernel once per exponent, geometric mean
+        over the season windows (DESIGN.md s.3).
     """
     table = window_dose_table(dose_by_season_mg) / MG_PER_KG
     n_win = table.shape[0]

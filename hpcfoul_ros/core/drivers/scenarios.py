@@ -180,15 +180,41 @@ def window_season(start: np.ndarray | int, flight: np.ndarray | int,
                   flights_per_season: int = DEFAULT_FLIGHTS_PER_SEASON) -> np.ndarray:
     """SEASONS index of 0-based ``flight`` in the window starting in season ``start``.
 
-    A window cycles DJF -> MAM -> JJA -> SON, ``flights_per_season`` flights each
-    (DESIGN.md s.3); arguments broadcast.
+    Parameters
+    ----------
+    start : int or numpy.ndarray
+        SEASONS index of the window's first season.
+    flight : int or numpy.ndarray
+        0-based flight number(s) [-]; broadcasts against ``start``.
+    flights_per_season : int
+        Flights per season [-] (DESIGN.md s.3: 360 = 4 cycles/day x 90 days).
+
+    Returns
+    -------
+    numpy.ndarray
+        SEASONS index per flight (DJF -> MAM -> JJA -> SON, then around again).
     """
     return (np.asarray(start) + np.asarray(flight) // int(flights_per_season)) % 4
 
 
 def season_window_doses(dose_by_season_mg: Mapping[str, float], start: str, n_flights: int,
                         flights_per_season: int = DEFAULT_FLIGHTS_PER_SEASON) -> np.ndarray:
-    """Per-flight doses of the season window starting in ``start`` (units of the input)."""
+    """Per-flight doses of the season window starting in ``start``.
+
+    Parameters
+    ----------
+    dose_by_season_mg : mapping
+        Return-flight dose per season (SEASONS keys) [mg at the edges; any unit works].
+    start : str
+        First season of the window.
+    n_flights, flights_per_season : int
+        Horizon and season length [flights].
+
+    Returns
+    -------
+    numpy.ndarray
+        (n_flights,) dose of each flight, in the input's unit.
+    """
     i0 = season_index(start)
     fps = int(check_range('flights_per_season', flights_per_season, 1, 1e7))
     order = np.array([dose_by_season_mg[s] for s in SEASONS], float)
@@ -196,10 +222,18 @@ def season_window_doses(dose_by_season_mg: Mapping[str, float], start: str, n_fl
 
 
 def window_dose_table(dose_by_season: Mapping[str, float]) -> np.ndarray:
-    """(W, 4) per-season doses of the distinct season windows (units of the input).
+    """Per-season doses of the distinct season windows.
 
-    Row w is the dose in each SEASONS slot as seen from window w's start (row w = the
-    window starting in SEASONS[w]); one window when the airport has no season.
+    Parameters
+    ----------
+    dose_by_season : mapping
+        Dose per season (SEASONS keys), any unit.
+
+    Returns
+    -------
+    numpy.ndarray
+        (W, 4), W = 4 or 1: row w lists the doses from window w's first season on (row
+        w = the window starting in SEASONS[w]); one row when the airport has no season.
     """
     vals = np.array([dose_by_season[s] for s in SEASONS], float)
     if np.all(vals == vals[0]):
@@ -208,7 +242,20 @@ def window_dose_table(dose_by_season: Mapping[str, float]) -> np.ndarray:
 
 
 def geometric_mean(x: np.ndarray, axis: int = 0) -> np.ndarray:
-    """Geometric mean along ``axis`` (annualisation over season windows, DESIGN.md s.3)."""
+    """Geometric mean along ``axis``: the annualisation over season windows (DESIGN.md s.3).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Values >= 0 (a 0 makes the mean 0; nan propagates).
+    axis : int
+        Axis of the windows.
+
+    Returns
+    -------
+    numpy.ndarray
+        exp(mean(log x)) along ``axis``, in the unit of ``x``.
+    """
     with np.errstate(divide='ignore'):
         return np.exp(np.mean(np.log(x), axis=axis))
 
@@ -334,12 +381,30 @@ def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_kg: float,
                         threshold_delta_eta: float, max_cycles: int = 10_000_000) -> float:
     """Flights left until the loss ``-delta_eta`` reaches ``threshold_delta_eta``.
 
-    Assumes every future flight has inlet dose ``dose_mg``. 0 if already reached,
-    ``inf`` if never (zero dose, or a threshold above the asymptotic loss, or beyond
-    ``max_cycles``). When the Layer-2 clips cannot bind
-    (:attr:`DepositionConstants.path_independent`) k flights of dose D equal one
-    of dose kD, so the answer is found exactly by bisection; otherwise flights are
-    simulated one by one.
+    Parameters
+    ----------
+    chain : ChainModel
+        Parameter set and its kernel.
+    state : EngineState
+        Current deposition state (per-blade masses [kg]).
+    dose_kg : float
+        Inlet dose of every future flight [kg], >= 0.
+    threshold_delta_eta : float
+        Loss at which a wash is due, in (0, 1] [-].
+    max_cycles : int
+        Horizon [flights].
+
+    Returns
+    -------
+    float
+        Flights from now [-]: 0 if already reached, ``inf`` if never (zero dose, a
+        threshold above the asymptotic loss, or beyond ``max_cycles``).
+
+    Notes
+    -----
+    When the Layer-2 clips cannot bind (:attr:`DepositionConstants.path_independent`)
+    k flights of dose D equal one of dose kD, so the answer is found exactly by
+    bisection; otherwise flights are simulated one by one. Both through the kernel.
     """
     dose_kg = check_range('dose_kg', dose_kg, 0.0)
     thr = check_range('wash_threshold_delta_eta', threshold_delta_eta, 0.0, 1.0,
