@@ -30,6 +30,19 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait(timeout=30)
 
 
+def _scheduler_address(sched: subprocess.Popen, sched_file, log_path) -> str:
+    """The scheduler's address once its file is complete (it is created before it is written,
+    so an existing but empty or partial file means: not yet)."""
+    end = time.monotonic() + DEADLINE_S
+    while time.monotonic() < end:
+        assert sched.poll() is None, log_path.read_text()
+        try:
+            return json.loads(sched_file.read_text())['address']
+        except (FileNotFoundError, json.JSONDecodeError, KeyError):
+            time.sleep(0.1)
+    raise AssertionError(f'no scheduler address in {sched_file} after {DEADLINE_S} s')
+
+
 def test_fleet_replay_on_an_existing_scheduler(tmp_path, archive):
     sched_file = tmp_path / 'scheduler.json'
     with open(tmp_path / 'dask.log', 'wb') as log:
@@ -37,11 +50,7 @@ def test_fleet_replay_on_an_existing_scheduler(tmp_path, archive):
                       '--scheduler-file', str(sched_file), log=log)
         worker = None
         try:
-            end = time.monotonic() + DEADLINE_S
-            while not sched_file.is_file() and time.monotonic() < end:
-                assert sched.poll() is None, (tmp_path / 'dask.log').read_text()
-                time.sleep(0.1)
-            address = json.loads(sched_file.read_text())['address']
+            address = _scheduler_address(sched, sched_file, tmp_path / 'dask.log')
             assert address.startswith('tcp://127.0.0.1:')
             worker = _dask('worker', address, '--nworkers', '2', '--nthreads', '1',
                            '--host', '127.0.0.1', '--no-dashboard', log=log)
