@@ -42,7 +42,7 @@ from std_srvs.srv import Trigger
 
 from .core.errors import HpcFoulError
 from .core.model_setup import ModelSetup
-from .core.streaming.health import efficiency_health, input_health
+from .core.streaming.health import combine, efficiency_health, input_health
 from .core.streaming.state_store import load_state, reset_state, save_state
 from .core.streaming.tracker import EngineTracker
 from .node_output import StatePublisher, build_diagnostics, number_of, text_of
@@ -103,6 +103,11 @@ class EngineNode(Node):
         self.tracker = EngineTracker(s.engine, s.environments, s.profile, s.flow, config,
                                      state=stored.tracker if stored else None)
         self.replay_info = stored.replay if stored else None
+        self.prognostics_info = stored.prognostics if stored else None  # kept if fusion is off
+        self.fusion = None
+        if p['measured_delta_eta_topic'] and not p['bag']:
+            from .prognostics.node_fusion import NodeFusion
+            self.fusion = NodeFusion(p, s.engine, self.prognostics_info, self.tracker)
         if stored:
             self.get_logger().info(
                 f'resumed {self.state_path}: {self.tracker.model.state.cycles} cycles, '
@@ -120,7 +125,9 @@ class EngineNode(Node):
     def checkpoint(self, stamp_ns: int | None = None) -> bool:
         """Write the state file now; on failure keep running and report ERROR."""
         try:
-            save_state(self.state_path, self.engine_id, self.tracker.to_dict(), self.replay_info)
+            prog = self.fusion.to_state() if self.fusion is not None else self.prognostics_info
+            save_state(self.state_path, self.engine_id, self.tracker.to_dict(), self.replay_info,
+                       prog)
         except HpcFoulError as err:
             self._save_error = str(err)
             self.get_logger().error(str(err), throttle_duration_sec=10.0)
@@ -136,10 +143,19 @@ class EngineNode(Node):
         """Further keys of the ``flight dose`` status (none here)."""
         return []
 
+    def efficiency_extra(self) -> list[tuple[str, Any]]:
+        """The fused estimate's keys of ``HPC efficiency`` (DESIGN.md s.8), if fusion is on."""
+        if self.fusion is None:
+            return []
+        return self.fusion.values(self.tracker.return_flight_dose_mg())
+
     def assess(self) -> tuple[Any, Any]:
         """(efficiency, inputs) :class:`~hpcfoul_ros.core.streaming.health.Assessment`."""
         res = self.tracker.result()
         eff = efficiency_health(res.delta_eta, self.thresholds, self._save_error)
+        if self.fusion is not None:
+            fa = self.fusion.assessment()
+            eff = combine([(eff.level, eff.message), (fa.level, fa.message)], eff.message)
         since_sample, since_reject = self.input_ages()
         inp = input_health(self.thresholds, since_sample, since_reject,
                            self.tracker.rejected_samples, self.tracker.last_rejection,
@@ -158,7 +174,8 @@ class EngineNode(Node):
             if stamp_ns is None:
                 stamp_ns = self.get_clock().now().nanoseconds
             eff, inp = self.assess()
-            self.outputs.publish(self.tracker, stamp_ns, eff, inp, self.dose_extra())
+            self.outputs.publish(self.tracker, stamp_ns, eff, inp, self.dose_extra(),
+                                 self.efficiency_extra())
         except _rclpy.RCLError:
             if self.context.ok():
                 raise
@@ -167,6 +184,8 @@ class EngineNode(Node):
     def _on_record_wash(self, _request: Trigger.Request, response: Trigger.Response):
         stamp = self.get_clock().now().nanoseconds
         removed_kg = self.tracker.wash(stamp)
+        if self.fusion is not None:
+            self.fusion.on_wash(self.tracker.config.wash_recovery_fraction)
         saved = self.checkpoint(stamp)
         self.publish_state(stamp)
         response.success = saved
@@ -222,6 +241,9 @@ class FoulingNode(EngineNode):
             name = self.topic_names[logical]
             if name:
                 self.create_subscription(mtype, name, self._make_callback(logical), qos)
+        if self.fusion is not None:
+            self.create_subscription(Float64, p['measured_delta_eta_topic'],
+                                     self._on_measured_delta_eta, qos)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = self.create_timer(self.diagnostics_period_s, self.publish_state,
                                              clock=self._steady)
@@ -256,12 +278,25 @@ class FoulingNode(EngineNode):
             self.get_logger().info(
                 f'touchdown: cycle {result.cycle}, flight dose {result.dose_mg:.3f} mg, '
                 f'eta_hpc {result.eta_hpc:.6f}')
+            if self.fusion is not None:
+                self.fusion.on_touchdown(result.dose_mg)
             self.checkpoint(stamp_ns)  # saved before it is reported
             self.publish_state(stamp_ns)
         elif (self.checkpoint_period_s > 0.0 and tracker.flight_dose_mg > 0.0
               and (self._last_checkpoint_ns is None
                    or stamp_ns - self._last_checkpoint_ns >= self.checkpoint_period_s * 1e9)):
             self.checkpoint(stamp_ns)
+
+    def _on_measured_delta_eta(self, msg: Any) -> None:
+        """Fuse a measured delta_eta for the latest flight; checkpoint it at once."""
+        reason = self.fusion.on_measurement(number_of(msg))
+        if reason is not None:
+            self.get_logger().warning(f'rejected measured_delta_eta '
+                                      f'({self.fusion.rejected} so far): {reason}',
+                                      throttle_duration_sec=5.0)
+            return
+        self.checkpoint()  # a kill -9 from here on loses nothing of it
+        self.publish_state()
 
     def _use_sim_time(self) -> bool:
         return bool(self.get_parameter('use_sim_time').value)

@@ -65,12 +65,14 @@ def _status(level: int, name: str, message: str, hardware_id: str,
 
 def build_diagnostics(prefix: str, engine_id: str, tracker: EngineTracker, stamp_ns: int,
                       efficiency: Any, inputs: Any,
-                      dose_extra: Iterable[tuple[str, Any]] = ()) -> DiagnosticArray:
+                      dose_extra: Iterable[tuple[str, Any]] = (),
+                      efficiency_extra: Iterable[tuple[str, Any]] = ()) -> DiagnosticArray:
     """The node's DiagnosticArray (status names and keys of DESIGN.md s.5).
 
     ``prefix`` is :func:`status_prefix` of the node; ``efficiency`` and ``inputs`` are
     :class:`hpcfoul_ros.core.streaming.health.Assessment`; ``dose_extra`` are further
-    (key, value) pairs of the ``flight dose`` status (e.g. what a salvage recovered).
+    (key, value) pairs of the ``flight dose`` status (e.g. what a salvage recovered),
+    ``efficiency_extra`` those of ``HPC efficiency`` (the fused estimate, DESIGN.md s.8).
     """
     res = tracker.result()
     st = tracker.model.state
@@ -79,7 +81,7 @@ def build_diagnostics(prefix: str, engine_id: str, tracker: EngineTracker, stamp
                             ('eta_hpc', res.eta_hpc), ('delta_eta', res.delta_eta),
                             ('d_overall', res.d_overall), ('cycles', st.cycles),
                             ('cycles_to_threshold', tracker.cycles_to_threshold()),
-                            ('washes', len(st.washes))])]
+                            ('washes', len(st.washes)), *efficiency_extra])]
     for j in range(4):
         statuses.append(_status(0, f'{prefix}: stage {j + 1} deposition',
                                 f'f = {res.f[j]:.4f}', engine_id, [
@@ -132,10 +134,11 @@ class StatePublisher:
             self._recorder = OutputRecorder(record_output)
 
     def publish(self, tracker: EngineTracker, stamp_ns: int, efficiency: Any, inputs: Any,
-                dose_extra: Iterable[tuple[str, Any]] = ()) -> None:
+                dose_extra: Iterable[tuple[str, Any]] = (),
+                efficiency_extra: Iterable[tuple[str, Any]] = ()) -> None:
         """Publish (and record) the state of ``tracker`` stamped ``stamp_ns`` [ns]."""
         diag = build_diagnostics(self.prefix, self.engine_id, tracker, stamp_ns, efficiency,
-                                 inputs, dose_extra)
+                                 inputs, dose_extra, efficiency_extra)
         eta = Float64(data=float(tracker.result().eta_hpc))
         dep = deposition_msg(tracker)
         dose = Float64(data=float(tracker.flight_dose_mg))

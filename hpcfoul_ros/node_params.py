@@ -21,6 +21,7 @@ from .core.streaming.tracker import (
     validate_node_settings,
     validate_tracker_config,
 )
+from .prognostics.node_fusion import FUSION_PARAMETERS, validate_fusion_parameters
 
 __all__ = ['PARAMETERS', 'THRESHOLD_FIELDS', 'ParameterError', 'default_state_file',
            'validate_parameters']
@@ -104,6 +105,7 @@ PARAMETERS: dict[str, tuple[Any, str, bool]] = {
     'record_output': ('', "Record every published diagnostics/numeric message to this bag; '' "
                       '= off.', True),
 }
+PARAMETERS.update(FUSION_PARAMETERS)  # measured_delta_eta fusion (DESIGN.md s.8)
 
 
 class ParameterError(HpcFoulError):
@@ -121,6 +123,7 @@ def validate_parameters(values: dict[str, Any], airports: list[str] | None,
     try:
         validate_node_settings(values)
         user_profile_from_parameters(values)
+        validate_fusion_parameters(values)
         thresholds = validate_thresholds(
             HealthThresholds(**{k: values[k] for k in THRESHOLD_FIELDS}))
         config = validate_tracker_config(

@@ -1,0 +1,97 @@
+"""fouling_node fuses measured_delta_eta live (issue 11 item 3, DESIGN.md s.8).
+
+A real rclpy graph on loopback (domain 58 + HPCFOUL_TEST_DOMAIN_OFFSET): the node
+resumes a state file of 200 flown RAK MAM flights, measurements arrive on
+``measured_delta_eta``; each is fused for the latest completed flight and
+checkpointed at once, so a kill -9 right after the node reported it loses nothing;
+a fault (measurements far from the model for 3 flights in a row) raises WARN.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+from std_msgs.msg import Float64
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from node_harness import NodeProcess, Probe, read_state  # noqa: E402
+
+from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow  # noqa: E402
+from hpcfoul_ros.core.chain.environment import default_environments  # noqa: E402
+from hpcfoul_ros.core.chain.flight_profile import default_flight_profile  # noqa: E402
+from hpcfoul_ros.core.chain.parameters import default_engine  # noqa: E402
+from hpcfoul_ros.core.streaming.state_store import save_state  # noqa: E402
+from hpcfoul_ros.core.streaming.tracker import EngineTracker, TrackerConfig  # noqa: E402
+
+DOMAIN = 58
+HW = 'eng_f'
+EFF = 'fouling_node: HPC efficiency'
+KEYS = ('exposure_multiplier', 'exposure_multiplier_sd', 'cycles_to_threshold_p05',
+        'cycles_to_threshold_p50', 'cycles_to_threshold_p95', 'measurements')  # DESIGN s.8
+
+
+def _state_file(tmp_path: Path) -> Path:
+    e = default_engine()
+    tr = EngineTracker(e, default_environments(), default_flight_profile(),
+                       SurrogateMassFlow(e.mass_flow), TrackerConfig(airport='RAK',
+                                                                     season='MAM'))
+    for _ in range(200):
+        tr.model.advance(600.0)  # DESIGN.md s.4 RAK MAM dose [mg]
+    p = tmp_path / 'eng_f.state.json'
+    save_state(p, HW, tr.to_dict())
+    return p
+
+
+@pytest.fixture
+def probe():
+    pr = Probe(DOMAIN)
+    yield pr
+    pr.close()
+
+
+def test_node_fuses_measurements_and_survives_kill(tmp_path, probe):
+    state = _state_file(tmp_path)
+    params = {'engine_id': HW, 'state_file': str(state), 'airport': 'RAK', 'season': 'MAM',
+              'measured_delta_eta_topic': 'measured_delta_eta', 'stale_warn_s': 0.0}
+    node = NodeProcess(tmp_path, DOMAIN, params, tag=HW)
+    try:
+        probe.wait_for(lambda: probe.value(HW, EFF, 'measurements') == '0', 60,
+                       f'node up with fusion:\n{node.log()}' if not node.alive() else 'node up')
+        st = probe.status(HW, EFF)
+        for k in KEYS:
+            assert k in st['values'], k
+        drv = probe.publisher_node()
+        pub = drv.create_publisher(Float64, '/measured_delta_eta', 10)
+        probe.wait_for(lambda: pub.get_subscription_count() > 0, 30, 'subscription')
+        de = float(probe.value(HW, EFF, 'delta_eta'))
+        for i in range(1, 4):
+            pub.publish(Float64(data=de))
+            probe.wait_for(lambda i=i: probe.value(HW, EFF, 'measurements') == str(i), 30,
+                           f'measurement {i}')
+        assert probe.status(HW, EFF)['level'] == 0  # measurements agree with the model
+        # Reported -> already in the state file: a kill -9 now loses nothing.
+        node.kill()
+        doc = read_state(state)
+        assert doc['version'] == 2 and doc['prognostics']['measurements'] == 3
+        node = NodeProcess(tmp_path, DOMAIN, params, tag=HW)
+        probe.wait_for(lambda: probe.value(HW, EFF, 'measurements') == '3', 60,
+                       'restarted node resumed 3 measurements')
+        def bad_rejected() -> bool:  # re-sent until the restarted node's subscription hears it
+            pub.publish(Float64(data=float('nan')))  # a bad message: rejected, node alive
+            return probe.value(HW, EFF, 'rejected_measurements') not in (None, '0')
+
+        probe.wait_for(bad_rejected, 60, 'rejection counted')
+        assert probe.value(HW, EFF, 'measurements') == '3'
+        for i in range(4, 7):  # damage: -0.012, far beyond 3 sigma, 3 flights... in a row
+            pub.publish(Float64(data=-0.012))
+            probe.wait_for(lambda i=i: probe.value(HW, EFF, 'measurements') == str(i), 30,
+                           f'measurement {i}')
+        st = probe.wait_for(lambda: (s := probe.status(HW, EFF)) and s['level'] == 1 and s,
+                            30, 'residual WARN')
+        assert 'in a row' in st['message']
+        assert node.alive()
+    finally:
+        node.kill()
