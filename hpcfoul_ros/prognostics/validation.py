@@ -12,7 +12,7 @@ engine flying on at the current season's nominal dose times its multiplier.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,8 +55,12 @@ def validate(dose_by_season_mg: Mapping[str, float], *, n_engines: int = 100,
              seed: int = 0, wash_cycle: int | None = None, wash_recovery: float = 0.8,
              flights_per_year: int = 400, n_particles: int = 1000,
              forecast_samples: int = 1000, scatter_sd: float = DEFAULT_DOSE_SCATTER_SD,
-             model: HpcFoulingPrognosticsModel | None = None) -> list[EngineOutcome]:
-    """Run the seeded synthetic-engine study; one :class:`EngineOutcome` per engine."""
+             model: HpcFoulingPrognosticsModel | None = None,
+             progress: Callable[[EngineOutcome], None] | None = None) -> list[EngineOutcome]:
+    """Run the seeded synthetic-engine study; one :class:`EngineOutcome` per engine.
+
+    ``progress``, if given, is called with each engine's outcome as it is done.
+    """
     model = model or HpcFoulingPrognosticsModel(measurement_noise={'delta_eta': noise_sd})
     fleet = ChainKernel(model.kernel.chain.engine, block=forecast_samples)
     thr = float(model['wash_threshold_delta_eta'])
@@ -84,4 +88,6 @@ def validate(dose_by_season_mg: Mapping[str, float], *, n_engines: int = 100,
         p05, p50, p95 = quantiles(cyc)
         out.append(EngineOutcome(mult, s.multiplier_mean, s.multiplier_p05, s.multiplier_p95,
                                  float(truth), p05, p50, p95))
+        if progress is not None:
+            progress(out[-1])
     return out

@@ -25,6 +25,7 @@ from hpcfoul_ros.core.chain.flight_profile import default_flight_profile  # noqa
 from hpcfoul_ros.core.chain.parameters import default_engine  # noqa: E402
 from hpcfoul_ros.core.streaming.state_store import save_state  # noqa: E402
 from hpcfoul_ros.core.streaming.tracker import EngineTracker, TrackerConfig  # noqa: E402
+from hpcfoul_ros.core.units import MG_PER_KG  # noqa: E402
 
 DOMAIN = 58
 HW = 'eng_f'
@@ -39,7 +40,7 @@ def _state_file(tmp_path: Path) -> Path:
                        SurrogateMassFlow(e.mass_flow), TrackerConfig(airport='RAK',
                                                                      season='MAM'))
     for _ in range(200):
-        tr.model.advance(600.0)  # DESIGN.md s.4 RAK MAM dose [mg]
+        tr.model.advance(600.0 / MG_PER_KG)  # DESIGN.md s.4 RAK MAM dose 600 mg
     p = tmp_path / 'eng_f.state.json'
     save_state(p, HW, tr.to_dict())
     return p
@@ -71,7 +72,8 @@ def test_node_fuses_measurements_and_survives_kill(tmp_path, probe):
             pub.publish(Float64(data=de))
             probe.wait_for(lambda i=i: probe.value(HW, EFF, 'measurements') == str(i), 30,
                            f'measurement {i}')
-        assert probe.status(HW, EFF)['level'] == 0  # measurements agree with the model
+        st = probe.status(HW, EFF)
+        assert st['level'] == 0, st['message']  # measurements agree with the model
         # Reported -> already in the state file: a kill -9 now loses nothing.
         node.kill()
         doc = read_state(state)

@@ -47,6 +47,7 @@ def _figures(res):
 
 
 @pytest.mark.skipif(not STRESS, reason='full 100-engine study: make stress (HPCFOUL_STRESS=1)')
+@pytest.mark.timeout(7200)  # 100 engines x 400 flights: 10-20 min per case on 2 cores
 @pytest.mark.parametrize('kind', ['ukf', 'pf'])
 @pytest.mark.parametrize('wash', [False, True])
 def test_issue_targets_100_engines(kind, wash):
