@@ -40,6 +40,10 @@ fouling_node:
     mach_topic: mach                 # std_msgs/Float32 (optional; '' = not subscribed)
     airport_topic: airport           # std_msgs/String (optional; '' = not subscribed)
     input_qos_depth: 100             # best-effort keep-last depth of the inputs [1, 10000]
+    measured_delta_eta_topic: ''     # std_msgs/Float64 measured delta_eta, fused (docs/prognostics.md); '' = off
+    measured_delta_eta_sigma: 0.001  # sd of a measured delta_eta (0, 1]
+    residual_sigma_limit: 3.0        # measurement beyond this many sd of the model ...
+    residual_flights: 3              # ... this many measured flights in a row: WARN
     bag: ''                          # replay this bag and exit; '' = live topics
     bag_salvage: false               # true: replay a cut-off MCAP up to its last complete chunk
     replay_rate: 0.0                 # bag replay speed factor; 0 = as fast as possible
