@@ -303,11 +303,8 @@ def iter_bag_samples(path: str | os.PathLike[str], topic_map: Mapping[str, str] 
 
     Parameters
     ----------
-    path : path-like
-        rosbag2 directory (``metadata.yaml`` + storage) or a single ``.mcap`` file.
-    topic_map : mapping, optional
-        Bag topic name -> logical topic (flight_phase, altitude, n1, mach, airport);
-        default: each logical topic under its own name. Leading ``/`` are ignored.
+    path, topic_map
+        The bag and its topic map, as for :func:`open_bag`.
     check : bool
         Before the first sample, read every chunk and check its framing (and CRC,
         and the message count against the MCAP statistics), as :func:`check_bag`, so
