@@ -217,27 +217,3 @@ def test_open_bag_then_columns_equals_its_samples():
         want = [_key(x) for x in open_bag(BAGS / name).samples()]
         chunks = flight_bag_columns(open_bag(BAGS / name, check=False))
         assert [_key(c.sample(i)) for c in chunks for i in range(len(c))] == want
-
-
-@pytest.mark.parametrize('seed', range(20))
-def test_cursor_skip_prefix_is_the_per_sample_rule(seed):
-    # ReplayCursor.skip_prefix on chunks == ReplayCursor.samples on the same samples
-    # (same bag by count, another bag by time; DESIGN.md s.5 resume rule).
-    from hpcfoul_ros.replay import ReplayCursor
-
-    rnd = random.Random(seed)
-    stamps = sorted(rnd.randrange(0, 50) * 10**9 for _ in range(200))
-    ident = {'path': 'x', 'digest': 'd', 'message_count': 200}
-    last = rnd.choice([None, -5, 0, stamps[rnd.randrange(200)], 10**12])
-    stored = rnd.choice([None, {'digest': 'd', 'consumed': rnd.randrange(0, 250)},
-                         {'digest': 'other', 'consumed': 3}])
-    one = ReplayCursor(ident, stored, last)
-    kept = [s for _t, s, _v in one.samples(('n1', s, 1.0) for s in stamps)]
-    two = ReplayCursor(ident, stored, last)
-    got, i = [], 0
-    while i < len(stamps):
-        n = rnd.randint(1, 40)
-        chunk = np.array(stamps[i:i + n], dtype=rnd.choice([np.uint64, np.int64]))
-        got.extend(int(s) for s in chunk[two.skip_prefix(chunk):])
-        i += n
-    assert got == kept and two.skipped == one.skipped and two.position == one.position

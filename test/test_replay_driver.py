@@ -85,6 +85,8 @@ def same_state(a: EngineTracker, b: EngineTracker) -> None:
 # ------------------------------------------------------------------- cursor
 @pytest.mark.parametrize('seed', range(40))
 def test_cursor_chunks_equal_samples_for_every_record_kind(seed):
+    # (moved here from test_columnar: the chunk rule is the driver's cursor, tested with
+    # every record kind, the absorbed-instant tail included)
     rnd = random.Random(seed)
     stamps = sorted(rnd.randrange(0, 60) * 10**9 for _ in range(240))  # many equal stamps
     ident = {'path': 'x', 'digest': 'd', 'message_count': len(stamps)}
