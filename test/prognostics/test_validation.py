@@ -11,7 +11,7 @@ half an hour); ``make test`` runs 12 engines of each filter at the same
 settings with the targets' binomial 99 % lower bounds for 12 engines.
 
 The +-10 % P50 target is printed, not asserted: it is not met by honest
-statistics (measured 20-60 % of the not-yet-due engines, docs/prognostics.md) -
+statistics (measured 20-47 % of the not-yet-due engines, docs/prognostics.md) -
 with sigma = 1e-3 the multiplier's posterior sd after 400 flights is 5-8 %, and
 near the threshold (77 % of the asymptotic loss, where the curve flattens)
 flights-to-threshold move by 1.5-3x the relative multiplier error.
