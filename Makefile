@@ -27,15 +27,18 @@ demo: setup
 	$(PY) -m hpcfoul_ros.demo
 
 test: setup
-	$(VENV)/bin/ruff check -q hpcfoul_ros test bench
+	$(VENV)/bin/ruff check -q hpcfoul_ros test bench launch
 	$(PY) -m pytest -q
 
 lint: setup
-	$(VENV)/bin/ruff check hpcfoul_ros test bench
+	$(VENV)/bin/ruff check hpcfoul_ros test bench launch
 
 bench: setup
 	$(PY) bench/bench_chain.py
 	$(PY) bench/bench_replay.py
+	$(PY) bench/bench_prognostics.py
+	$(PY) bench/bench_fleet_replay.py
+	$(PY) bench/bench_import.py
 
 stress: setup
 	HPCFOUL_STRESS=1 $(PY) -m pytest -q test/stress

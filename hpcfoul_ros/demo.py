@@ -150,6 +150,10 @@ def main(argv: list[str] | None = None) -> int:
     rc = rc or run_replay_demo()
     print(f'\n== offline twin: hpcfoul replay {DEMO_BAG.name} ==')
     rc = rc or cli_main(['replay', str(DEMO_BAG)])
+    if rc == 0:
+        print('\n== prognostics: model fused with measured delta_eta (hpcfoul estimate) ==')
+        from .prognostics.demo import print_demo_estimate
+        print_demo_estimate()
     return rc
 
 
