@@ -81,13 +81,14 @@ def cmd_baseline(args: argparse.Namespace) -> dict[str, Any]:
                        'rotor_saturation_g': float(dep.rotor_saturation_kg[j] * 1e3),
                        'model_saturation_g': float(dep.model_saturation_kg[j] * 1e3)})
         stages.append(st)
-    out = {'engine': e.name, 'eta_clean': ref.eta_clean, 'eta_saturated': ref.eta_saturated,
-           'delta_eta_inf': ref.delta_eta_inf, 't25_k': e.stacking.t25_k,
+    kern = ctx.chain.kernel  # the one Layers 2-4 evaluation: same eta_clean as every output
+    out = {'engine': e.name, 'eta_clean': kern.eta_clean, 'eta_saturated': kern.eta_saturated,
+           'delta_eta_inf': kern.delta_eta_inf, 't25_k': e.stacking.t25_k,
            'pressure_ratio_clean': float(np.prod(ref.clean_pressure_ratio)), 'stages': stages}
     if not args.json:
-        print(f'{e.name}\n  clean eta_HPC      {ref.eta_clean:.4f}\n  saturated eta_HPC  '
-              f'{ref.eta_saturated:.4f}\n  asymptotic loss    {-ref.delta_eta_inf:.5f} '
-              f'({-ref.delta_eta_inf * 100:.3f} percentage points)\n  T_t25 (derived)    '
+        print(f'{e.name}\n  clean eta_HPC      {kern.eta_clean:.4f}\n  saturated eta_HPC  '
+              f'{kern.eta_saturated:.4f}\n  asymptotic loss    {-kern.delta_eta_inf:.5f} '
+              f'({-kern.delta_eta_inf * 100:.3f} percentage points)\n  T_t25 (derived)    '
               f'{e.stacking.t25_k:.2f} K\n  clean HPC PR       {out["pressure_ratio_clean"]:.3f}')
         print('  stage  U[m/s]  zeta0   psi0    eta0    pi0     chi_eta  chi_zeta  M_inf s/r [g]')
         for s in stages:
