@@ -16,7 +16,7 @@ from typing import Any
 
 from .core.errors import HpcFoulError
 from .core.streaming.health import WARN, combine
-from .node import EngineNode
+from .engine_node import EngineNode
 from .replay import ReplayDriver
 
 __all__ = ['BagReplayNode', 'salvage_message']

@@ -29,13 +29,14 @@ sys.path.insert(0, str(REPO / 'test'))
 from node_harness import NodeProcess, Probe, read_state, ros_env, ros_value  # noqa: E402,F401
 
 from hpcfoul_ros.core import ChainModel  # noqa: E402
+from hpcfoul_ros.core.units import MG_PER_KG  # noqa: E402
 
 STRESS = os.environ.get('HPCFOUL_STRESS') == '1'
 PYTHON = sys.executable
 HPCFOUL = [PYTHON, '-m', 'hpcfoul_ros.cli']
 NODE = [PYTHON, '-m', 'hpcfoul_ros.node']
 #: Mass of one milligram [kg].
-MG = 1e-6
+MG = 1.0 / MG_PER_KG  # kg per mg
 
 
 def make_bag(out: Path, flights: int, *, rate: float = 1.0, start: str = '2024-07-01',
