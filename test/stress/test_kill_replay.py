@@ -96,7 +96,15 @@ def kill_and_resume(cmd_for, env, state: Path, kills: int, seed: int) -> list[di
             time.sleep(0.005)
         seen.setdefault(_cycles(state), time.monotonic())
         if i == 0:
-            extra = rng.uniform(0.05, 1.0)  # start-up: nothing checkpointed yet
+            # Start-up: a seeded moment before the first checkpoint. A fixed delay alone
+            # can outlast a whole fast replay (the columnar driver replays this bag in
+            # well under a second), so the kill also falls as soon as the state file
+            # first appears, whichever comes first.
+            kill_at = time.monotonic() + rng.uniform(0.05, 1.0)
+            while (proc.poll() is None and not state.exists()
+                   and time.monotonic() < kill_at):
+                time.sleep(0.002)
+            extra = 0.0
         elif target - 1 in seen and target in seen:
             extra = fraction * (seen[target] - seen[target - 1])
         else:
