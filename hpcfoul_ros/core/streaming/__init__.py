@@ -4,7 +4,8 @@
 :mod:`.settings` (its settings and input ranges), :mod:`.held_dose` (Layer 1 on batches of
 held intervals) and :mod:`.columnar` (a chunk of recorded samples applied at once),
 :mod:`.state_store` (versioned, checksummed, atomically written state files) and
-:mod:`.health` (diagnostic levels and messages as pure functions). The ROS node, the replay
+:mod:`.health` and :mod:`.residual_health` (diagnostic levels and messages as pure
+functions; the latter for measurements that disagree with the model). The ROS node, the replay
 driver and the CLI sit on top of these; this package imports the chain and the drivers and
 never rclpy or message types.
 """
