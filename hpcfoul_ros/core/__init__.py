@@ -3,9 +3,11 @@
 Sub-packages, in dependency order: :mod:`.chain` (the physics: Layer 1 dose, Layer 2
 deposition, Layer 3 bridge, Layer 4 stacking), :mod:`.drivers` (one engine, a fleet,
 scenarios, calibration), :mod:`.streaming` (sample-by-sample tracker, state files, health
-levels) and :mod:`.data` (user data readers, flight synthesis). Foundations used by all:
-:mod:`.errors`, :mod:`.configio`. Anything in ``hpcfoul_ros`` may import core; core imports
-only numpy, scipy and PyYAML.
+levels) and :mod:`.data` (user data readers, phase detection, flight synthesis).
+Foundations used by all: :mod:`.errors`, :mod:`.configio`, :mod:`.units` (the one mg/kg
+constant). :mod:`.model_setup` builds the one setup object (engine, environments, flight
+profile, mass flow, user profile) that the CLI, the node and replay share. Anything in
+``hpcfoul_ros`` may import core; core imports only numpy, scipy and PyYAML.
 """
 
 from .chain.environment import SEASONS, default_environments, load_environments
