@@ -46,6 +46,21 @@ def _state_file(tmp_path: Path) -> Path:
     return p
 
 
+def _handshake(probe, pub) -> None:
+    """Re-send a bad measurement (NaN: rejected and counted, never fused) until the node's
+    rejection count rises: from then on its subscription hears this publisher. A publisher's
+    own match count says only that it found the subscription; on a loaded machine the
+    node's best-effort reader can take longer to match the writer, and a real measurement
+    published in between would be lost (and could not be re-sent: each one counts)."""
+    before = int(probe.value(HW, EFF, 'rejected_measurements') or 0)
+
+    def heard() -> bool:
+        pub.publish(Float64(data=float('nan')))
+        return int(probe.value(HW, EFF, 'rejected_measurements') or 0) > before
+
+    probe.wait_for(heard, 60, 'the node to hear the measurement publisher')
+
+
 @pytest.fixture
 def probe():
     pr = Probe(DOMAIN)
@@ -66,7 +81,7 @@ def test_node_fuses_measurements_and_survives_kill(tmp_path, probe):
             assert k in st['values'], k
         drv = probe.publisher_node()
         pub = drv.create_publisher(Float64, '/measured_delta_eta', 10)
-        probe.wait_for(lambda: pub.get_subscription_count() > 0, 30, 'subscription')
+        _handshake(probe, pub)
         de = float(probe.value(HW, EFF, 'delta_eta'))
         for i in range(1, 4):
             pub.publish(Float64(data=de))
@@ -81,11 +96,7 @@ def test_node_fuses_measurements_and_survives_kill(tmp_path, probe):
         node = NodeProcess(tmp_path, DOMAIN, params, tag=HW)
         probe.wait_for(lambda: probe.value(HW, EFF, 'measurements') == '3', 60,
                        'restarted node resumed 3 measurements')
-        def bad_rejected() -> bool:  # re-sent until the restarted node's subscription hears it
-            pub.publish(Float64(data=float('nan')))  # a bad message: rejected, node alive
-            return probe.value(HW, EFF, 'rejected_measurements') not in (None, '0')
-
-        probe.wait_for(bad_rejected, 60, 'rejection counted')
+        _handshake(probe, pub)  # the restarted node hears us; its bad message is counted
         assert probe.value(HW, EFF, 'measurements') == '3'
         for i in range(4, 7):  # damage: -0.012, far beyond 3 sigma, 3 flights... in a row
             pub.publish(Float64(data=-0.012))

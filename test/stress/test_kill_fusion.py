@@ -17,7 +17,7 @@ import time
 from std_msgs.msg import Float64
 
 from hpcfoul_ros.core.streaming.state_store import load_state
-from test.prognostics.test_node_fusion import EFF, _state_file
+from test.prognostics.test_node_fusion import EFF, _handshake, _state_file
 
 from ._util import STRESS, NodeProcess, Probe, read_state
 
@@ -43,7 +43,7 @@ def test_kill_between_measurements_loses_at_most_one(tmp_path):
             base = 0 if stored is None else stored['measurements']
             probe.wait_for(lambda b=base: probe.value(HW, EFF, 'measurements') == str(b), 60,
                            f'node up at {base} measurements')
-            probe.wait_for(lambda: pub.get_subscription_count() > 0, 30, 'subscription')
+            _handshake(probe, pub)  # the restarted node hears this publisher
             reported = base
             for _ in range(rng.randint(3, 12)):
                 pub.publish(Float64(data=-0.0016 + rng.gauss(0.0, 1e-3)))
