@@ -247,15 +247,3 @@ def _sym(p: np.ndarray) -> np.ndarray:
     p = np.asarray(p, float)
     return 0.5 * (p + p.T)
 
-
-def check_history(n_doses: int, cycles: np.ndarray, source: str, lines: list[int]) -> None:
-    """Measurement cycles must be 1..n_doses, strictly increasing (else name the line)."""
-    prev = 0
-    for c, line in zip(cycles, lines):
-        if c < 1 or c > n_doses:
-            raise HpcFoulError(f'{source}: line {line}: cycle {c} is outside the valid range '
-                               f'[1, {n_doses}] (the doses file has {n_doses} flights)')
-        if c <= prev:
-            raise HpcFoulError(f'{source}: line {line}: cycle {c} is not after the previous '
-                               f'measurement\'s cycle {prev} (cycles must increase)')
-        prev = c
