@@ -41,9 +41,9 @@ from ..chain.engine_flow import MassFlowModel, SurrogateMassFlow
 from ..chain.environment import SEASONS, EnvironmentSet, season_from_stamp_ns
 from ..chain.flight_profile import AIRBORNE_PHASES, PHASES, FlightProfile
 from ..chain.parameters import EngineParameters
-from ..drivers.model import EngineState, FlightResult, HpcFoulingModel
+from ..drivers.model import FlightResult, HpcFoulingModel
 from ..drivers.scenarios import cycles_to_threshold
-from ..errors import HpcFoulError, check_choice, check_range
+from ..errors import HpcFoulError, check_range
 from ..units import MG_PER_KG
 from .held_dose import PHASE_INDEX, HeldDoseIntegrator, accumulate_mg, add_phase_doses
 from .settings import (
@@ -56,6 +56,7 @@ from .settings import (
     validate_node_settings,
     validate_tracker_config,
 )
+from .tracker_state import TrackerSnapshot, check_stamp
 
 __all__ = [  # the settings names are re-exported from .settings
     'INPUT_LIMITS',
@@ -68,19 +69,11 @@ __all__ = [  # the settings names are re-exported from .settings
     'validate_tracker_config',
 ]
 
-TRACKER_STATE_VERSION = 1
 #: Buffered intervals that force a flush (bounds the buffer's memory).
 MAX_PENDING_INTERVALS = 8192
 _NS_PER_DAY = 86_400 * 10**9
 _PHASE_SET = frozenset(PHASES)
 _SEASON_AUTO = SEASON_AUTO
-
-
-def _check_stamp(stamp_ns: Any) -> int:
-    if (isinstance(stamp_ns, bool) or not isinstance(stamp_ns, (int, np.integer))
-            or stamp_ns < 0):
-        raise HpcFoulError(f'stamp_ns: expected an integer >= 0 [ns], got {stamp_ns!r}')
-    return int(stamp_ns)
 
 
 class EngineTracker:
@@ -178,24 +171,22 @@ class EngineTracker:
         self._ctt_cache = None
 
     def to_dict(self) -> dict[str, Any]:
-        """Complete state as JSON-ready plain data, in-flight integrator included."""
+        """Complete state as JSON-ready plain data, in-flight integrator included.
+
+        The mapping of :meth:`TrackerSnapshot.to_dict
+        <hpcfoul_ros.core.streaming.tracker_state.TrackerSnapshot.to_dict>`.
+        """
+        return self.snapshot().to_dict()
+
+    def snapshot(self) -> TrackerSnapshot:
+        """The complete state (buffer flushed) as a :class:`TrackerSnapshot` (shares lists)."""
         self.flush()
-        return {
-            'version': TRACKER_STATE_VERSION,
-            'engine_state': self.model.state.to_dict(),
-            'held': {'flight_phase': self.phase, 'altitude': self.altitude_m,
-                     'n1': self.n1_pct, 'mach': self.mach, 'airport': self.airport_topic},
-            'last_stamp_ns': self.last_stamp_ns,
-            'airborne_since_ns': self.airborne_since_ns,
-            'flight_dose_mg': self.flight_dose_mg,
-            'phase_dose_mg': dict(self.phase_dose_mg),
-            'last_flight_dose_mg': self.last_flight_dose_mg,
-            'flights': [dict(f) for f in self.flights],
-            'rejected_samples': self.rejected_samples,
-            'last_rejection': self.last_rejection,
-            'gaps': self.gaps,
-            'samples': self.samples,
-        }
+        return TrackerSnapshot(
+            self.model.state, self.phase, self.altitude_m, self.n1_pct, self.mach,
+            self.airport_topic, self.last_stamp_ns, self.airborne_since_ns,
+            self._flight_dose_mg, self._phase_dose_mg, self.last_flight_dose_mg,
+            self.flights, self.rejected_samples, self.last_rejection, self.gaps,
+            self.samples)
 
     @classmethod
     def from_dict(cls, data: dict, engine: EngineParameters, environments: EnvironmentSet,
@@ -205,68 +196,24 @@ class EngineTracker:
         return cls(engine, environments, profile, flow, config, state=data)
 
     def _load(self, data: Any) -> None:
-        where = 'tracker state'
-        if not isinstance(data, dict):
-            raise HpcFoulError(f'{where}: expected a mapping')
-        if data.get('version') != TRACKER_STATE_VERSION:
-            raise HpcFoulError(f'{where}.version: {data.get("version")!r} is not the supported '
-                               f'version {TRACKER_STATE_VERSION}')
-        try:
-            state = EngineState.from_dict(data['engine_state'], self.model.chain)
-            held = data['held']
-            if not isinstance(held, dict):
-                raise HpcFoulError(f'{where}.held: expected a mapping')
-            phase = held.get('flight_phase')
-            if phase is not None:
-                check_choice(f'{where}.held.flight_phase', phase, PHASES)
-            nums = {}
-            for key in ('altitude', 'n1', 'mach'):
-                v = held.get(key)
-                lo, hi = INPUT_LIMITS[key]
-                nums[key] = None if v is None else check_range(f'{where}.held.{key}', v, lo, hi)
-            apt = held.get('airport')
-            if apt is not None:
-                check_choice(f'{where}.held.airport', apt, self.environments.codes())
-            last = data['last_stamp_ns']
-            last = None if last is None else _check_stamp(last)
-            since = data.get('airborne_since_ns')
-            since = None if since is None else _check_stamp(since)
-            fd = check_range(f'{where}.flight_dose_mg', data['flight_dose_mg'], 0.0)
-            pd_raw = data['phase_dose_mg']
-            if not isinstance(pd_raw, dict) or set(pd_raw) - set(PHASES):
-                raise HpcFoulError(f'{where}.phase_dose_mg: expected a mapping of phase names')
-            pdose = {p: check_range(f'{where}.phase_dose_mg.{p}', pd_raw.get(p, 0.0), 0.0)
-                     for p in PHASES}
-            lfd = check_range(f'{where}.last_flight_dose_mg', data['last_flight_dose_mg'], 0.0)
-            flights = data['flights']
-            if not isinstance(flights, list) or not all(isinstance(f, dict) for f in flights):
-                raise HpcFoulError(f'{where}.flights: expected a list of mappings')
-            counters = {}
-            for key in ('rejected_samples', 'gaps', 'samples'):
-                v = data.get(key, 0)
-                if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                    raise HpcFoulError(f'{where}.{key}: expected an integer >= 0, got {v!r}')
-                counters[key] = v
-            rej = data.get('last_rejection')
-        except KeyError as err:
-            raise HpcFoulError(f'{where}: missing field {err.args[0]}') from err
-        self.model.state = state
-        self.phase = phase
-        self.altitude_m, self.n1_pct, self.mach = nums['altitude'], nums['n1'], nums['mach']
-        self.airport_topic = apt
-        self.last_stamp_ns = last
-        self.airborne_since_ns = since
+        snap = TrackerSnapshot.from_dict(data, self.model.chain, self.environments.codes())
+        self.model.state = snap.engine_state
+        self.phase = snap.phase
+        self.altitude_m, self.n1_pct, self.mach = snap.altitude_m, snap.n1_pct, snap.mach
+        self.airport_topic = snap.airport_topic
+        self.last_stamp_ns = snap.last_stamp_ns
+        self.airborne_since_ns = snap.airborne_since_ns
         self._pending = []
-        self._flight_dose_mg = fd
-        self._phase_dose_mg = pdose
-        self.last_flight_dose_mg = lfd
-        self.flights = [dict(f) for f in flights]
-        self.rejected_samples = counters['rejected_samples']
-        self.gaps = counters['gaps']
-        self.samples = counters['samples']
-        self.last_rejection = rej if isinstance(rej, str) else None
-        if last is not None:
-            self._update_season(last)
+        self._flight_dose_mg = snap.flight_dose_mg
+        self._phase_dose_mg = snap.phase_dose_mg
+        self.last_flight_dose_mg = snap.last_flight_dose_mg
+        self.flights = snap.flights
+        self.rejected_samples = snap.rejected_samples
+        self.gaps = snap.gaps
+        self.samples = snap.samples
+        self.last_rejection = snap.last_rejection
+        if snap.last_stamp_ns is not None:
+            self._update_season(snap.last_stamp_ns)
         self._held_key = None
 
     # ---------------------------------------------------------------- samples
@@ -366,7 +313,7 @@ class EngineTracker:
         # --- validate (no state change before this block passes)
         if type(stamp_ns) is not int:
             try:
-                stamp_ns = _check_stamp(stamp_ns)
+                stamp_ns = check_stamp(stamp_ns)
             except HpcFoulError as err:
                 self._reject(f'{topic}: {err}')
                 return None
