@@ -7,20 +7,30 @@ held to the core at 1e-12 by test/test_bench_chain.py), fed season windows built
 from DESIGN.md s.3's definition (360 flights per season, calendar order from the
 window's start season; annualised = geometric mean over the four windows). Tolerances
 are DESIGN.md s.4's. The dose set is the paper's (Fig. per-flight dose and its
-inversion, DESIGN.md s.4), so Layer 1 is not involved. (The per-flight dose row itself
-has no independent oracle yet: test/core/test_streaming.py holds the streaming tracker
-to the core's flight_dose, two paths sharing Eq. (dose)'s one implementation.)
+inversion, DESIGN.md s.4), so Layer 1 is not involved there.
+
+Layer 1 has its own oracle, test/dose_oracle.py: ISA, C_p, Table flight_profile, the
+mass-flow surrogate and Eq. (dose) written out with the math module from the shipped
+YAML files, integrated by Simpson in the continuous limit. It is held (a) to the
+paper's dose rows at DESIGN.md s.4's tolerance, (b) to `hpcfoul dose` for every shipped
+airport, season and phase at the quadrature error its docstring derives (the hold
+rule's first-order term removed, the remainder bounded by (h^2/8) TV(f')), and (c)
+through the plain-Python chain to the milestone and route rows, so those rows are also
+reached from the environment files without the project's code.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import json
 import math
 from pathlib import Path
 
 import pytest
 
+from hpcfoul_ros.cli import main as cli_main
 from hpcfoul_ros.core import default_engine
+from test import dose_oracle
 from test import paper_tables as ref
 
 BENCH = Path(__file__).resolve().parents[1] / 'bench' / 'bench_chain.py'
@@ -30,20 +40,29 @@ MILESTONES = {'N25': 0.25, 'N50': 0.50, 'N75': 0.75, 'N90': 0.90}
 N_FLIGHTS = 4 * PER_SEASON
 
 
-@pytest.fixture(scope='module')
-def oracle():
-    """(constants, per-window run) of the plain-Python chain on the paper's dose set."""
+def _bench():
     spec = importlib.util.spec_from_file_location('bench_chain_oracle', BENCH)
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
-    k = bench.baseline_constants(default_engine())
-    doses = ref.fig_per_flight_dose_rak_mg
+    return bench
+
+
+def _windows(doses_mg: dict[str, float], n_flights: int) -> list[list[float]]:
+    """Per-flight doses [kg] of the four season windows (DESIGN.md s.3), CALENDAR order."""
     windows = []
     for start in CALENDAR:
         i0 = CALENDAR.index(start)
-        windows.append([doses[CALENDAR[(i0 + n // PER_SEASON) % 4]] * 1e-6  # mg -> kg
-                        for n in range(N_FLIGHTS)])
-    return k, bench.baseline_run(k, windows)
+        windows.append([doses_mg[CALENDAR[(i0 + n // PER_SEASON) % 4]] * 1e-6  # mg -> kg
+                        for n in range(n_flights)])
+    return windows
+
+
+@pytest.fixture(scope='module')
+def oracle():
+    """(constants, per-window run) of the plain-Python chain on the paper's dose set."""
+    bench = _bench()
+    k = bench.baseline_constants(default_engine())
+    return k, bench.baseline_run(k, _windows(ref.fig_per_flight_dose_rak_mg, N_FLIGHTS))
 
 
 def _geomean(values) -> float:
@@ -108,3 +127,176 @@ def test_oracle_clean_pressure_ratios_stages_2_to_9_table_cleanbaseline():
         t += st.zeta0[j] * u * u / (2 * cp)
     for j in range(1, 9):
         assert abs(pis[j] - ref.table_cleanbaseline_pi0[j]) <= 2e-4, (j + 1, pis[j])
+
+
+# --- Layer 1: the per-flight dose through test/dose_oracle.py --------------------------
+AIRPORTS = ('RAK', 'LPA', 'PEK', 'BCN')
+# The project tabulates an exponential profile at knots 25 m apart
+# (core/chain/environment.py) and interpolates linearly: the chord lies above exp by at
+# most (25 m)^2 / (8 H^2) of the value, an excess the oracle (literal exp) does not share.
+EXP_KNOT_SPACING_M = 25.0
+
+
+@pytest.fixture(scope='module')
+def layer1():
+    return dose_oracle.Layer1()
+
+
+@pytest.fixture(scope='module')
+def oracle_doses(layer1):
+    """Oracle flight doses, airport -> season -> dose_oracle.flight_dose dict (1 s hold)."""
+    return {a: {s: dose_oracle.flight_dose(layer1, a, s) for s in CALENDAR} for a in AIRPORTS}
+
+
+def _cli_dose(capsys, airport: str, season: str, *extra: str) -> dict:
+    assert cli_main(['dose', '--airport', airport, '--season', season, '--json',
+                     *extra]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def _hold_rule_misfits(layer1, oracle: dict, cli: dict, code: str) -> list[tuple]:
+    """Phases (and the total) where `hpcfoul dose` leaves the oracle's hold-rule band.
+
+    Prediction: integral - first-order hold term; band: the remainder bound, plus for an
+    exponential profile the project's 25 m interpolation excess (EXP_KNOT_SPACING_M).
+    """
+    prof = layer1.airports[code]['profile']
+    interp = (EXP_KNOT_SPACING_M / prof['scale_height_m']) ** 2 / 8.0 \
+        if prof['type'] == 'exponential' else 0.0
+    rows = [(name, oracle['phases_mg'][name] - oracle['phase_hold_correction_mg'][name],
+             oracle['phase_remainder_bound_mg'][name], cli['phases'][name])
+            for name in oracle['phases_mg']]
+    rows.append(('total', oracle['dose_mg'] - oracle['hold_correction_mg'],
+                 oracle['remainder_bound_mg'], cli['dose_mg']))
+    if set(cli['phases']) != set(oracle['phases_mg']):
+        return [('phase names', sorted(cli['phases']), sorted(oracle['phases_mg']))]
+    return [(name, got, want, bound) for name, want, bound, got in rows
+            if abs(got - want) > bound + interp * abs(want) + 1e-12 * abs(want)]
+
+
+def test_oracle_simpson_converged(layer1, oracle_doses):
+    """Halving the Simpson step moves no oracle dose by more than 1e-7 relative.
+
+    (Tabulated profiles: ~1e-13, the pieces are split at every knot; BCN's unsplit
+    exponential: ~1e-8.) So the oracle's own quadrature error is negligible against
+    every tolerance below.
+    """
+    for code in AIRPORTS:
+        for season in ('DJF', 'JJA'):
+            fine = dose_oracle.flight_dose(layer1, code, season, n=128)['dose_mg']
+            assert abs(fine / oracle_doses[code][season]['dose_mg'] - 1) <= 1e-7, (code, season)
+
+
+def test_oracle_rak_per_flight_dose_fig_per_flight_dose(oracle_doses):
+    # Fig. per_flight_hpc_inlet_dose (JJA 1012, DJF 188 mg) and its inversion (MAM 600,
+    # SON 420 mg): DESIGN.md s.4, each +-5 %. Eq. (dose) in its continuous limit.
+    for season, paper in ref.fig_per_flight_dose_rak_mg.items():
+        got = oracle_doses['RAK'][season]['dose_mg']
+        assert abs(got / paper - 1) <= 0.05, (season, got, paper)
+
+
+def test_oracle_near_ground_geomean_sec43(layer1):
+    # Sec. 4.3 / 4.5: 0-1000 m annual geometric means ~9 (LPA), ~22 (RAK), ~40 (PEK)
+    # ug/m3, at the +-5 % of DESIGN.md s.4's proxy-derived rows (as test/core/test_dose.py).
+    for code, paper in ref.sec43_near_ground_geomean_ug_m3.items():
+        got = dose_oracle.near_ground_geomean_ug_m3(layer1, code)
+        assert abs(got / paper - 1) <= 0.05, (code, got, paper)
+
+
+@pytest.mark.parametrize('code', AIRPORTS)
+def test_oracle_vs_cli_dose_every_season_and_phase(layer1, oracle_doses, capsys, code):
+    """`hpcfoul dose` = the oracle's hold-rule prediction within the derived remainder.
+
+    Measured when written (1 s period): |project / prediction - 1| <= 3.4e-6 for the
+    tabulated airports (bound 1.2e-6 .. 6.8e-6 of the dose), 2.3e-5 for BCN (its
+    interpolation allowance 7.8e-5); the uncorrected gap, the hold rule's own
+    first-order error, is 2.5e-4 .. 8.4e-4.
+    """
+    for season in CALENDAR:
+        cli = _cli_dose(capsys, code, season)
+        misfits = _hold_rule_misfits(layer1, oracle_doses[code][season], cli, code)
+        assert not misfits, (code, season, misfits)
+
+
+def test_oracle_vs_cli_check_catches_a_broken_project(layer1, oracle_doses, capsys,
+                                                      tmp_path, monkeypatch):
+    """The consistency check above fails when the project's Layer 1 is broken.
+
+    (a) speed exponent of the surrogate 1.3 -> 1.301 in the engine file given to the CLI
+    (the oracle reads the shipped one); (b) the project's ISA lapse rate 0.0065 ->
+    0.00651 K/m; (c) the project sampled at 2 s while the oracle predicts a 1 s hold
+    (the correction term is real: leaving it out would fail too).
+    """
+    shipped = dose_oracle.CONFIG / 'engine_cfm56_7b.yaml'
+    bent = tmp_path / 'engine.yaml'
+    bent.write_text(shipped.read_text().replace('speed_exponent: 1.3', 'speed_exponent: 1.301'))
+    assert bent.read_text() != shipped.read_text()
+    oracle = oracle_doses['RAK']['JJA']
+    assert _hold_rule_misfits(layer1, oracle, _cli_dose(capsys, 'RAK', 'JJA'), 'RAK') == []
+    assert _hold_rule_misfits(layer1, oracle, _cli_dose(capsys, 'RAK', 'JJA', '--engine',
+                                                        str(bent)), 'RAK')
+    assert _hold_rule_misfits(layer1, oracle, _cli_dose(capsys, 'RAK', 'JJA',
+                                                        '--sample-period', '2'), 'RAK')
+    uncorrected = dict(oracle, hold_correction_mg=0.0,
+                       phase_hold_correction_mg=dict.fromkeys(oracle['phases_mg'], 0.0))
+    assert _hold_rule_misfits(layer1, uncorrected, _cli_dose(capsys, 'RAK', 'JJA'), 'RAK')
+    from hpcfoul_ros.core.chain import atmosphere
+    monkeypatch.setattr(atmosphere, 'LAPSE_RATE', 0.00651)
+    assert _hold_rule_misfits(layer1, oracle, _cli_dose(capsys, 'RAK', 'JJA'), 'RAK')
+
+
+def test_oracle_paper_dose_check_catches_a_broken_config(tmp_path):
+    """The paper-row check fails when the shipped Layer 1 inputs are off by ~6 %.
+
+    beta_L 0.85 -> 0.90 (dose proportional to it, +5.9 %), and the RAK JJA profile
+    read as the MAM one (-41 %).
+    """
+    shipped = dose_oracle.CONFIG / 'engine_cfm56_7b.yaml'
+    bent = tmp_path / 'engine.yaml'
+    bent.write_text(shipped.read_text().replace('lpc_transmission: 0.85',
+                                                'lpc_transmission: 0.90'))
+    model = dose_oracle.Layer1(engine=bent)
+    got = dose_oracle.flight_dose(model, 'RAK', 'JJA')['dose_mg']
+    assert abs(got / ref.fig_per_flight_dose_rak_mg['JJA'] - 1) > 0.05, got
+    swapped = dose_oracle.Layer1()
+    table = swapped.airports['RAK']['profile']['concentration_ug_m3']
+    table['JJA'] = table['MAM']
+    got = dose_oracle.flight_dose(swapped, 'RAK', 'JJA')['dose_mg']
+    assert abs(got / ref.fig_per_flight_dose_rak_mg['JJA'] - 1) > 0.05, got
+
+
+@pytest.fixture(scope='module')
+def route_runs(oracle_doses):
+    """Plain-Python chain on the oracle's doses: airport -> (constants, run), 2 years."""
+    bench = _bench()
+    k = bench.baseline_constants(default_engine())
+    return {code: (k, bench.baseline_run(k, _windows(
+        {s: oracle_doses[code][s]['dose_mg'] for s in CALENDAR}, 2 * N_FLIGHTS)))
+        for code in ('LPA', 'RAK', 'PEK')}
+
+
+def _annual_milestones(run) -> dict[str, float]:
+    return {name: _geomean([_first_crossing(run['d_overall'][w], level) for w in range(4)])
+            for name, level in MILESTONES.items()}
+
+
+def test_oracle_layer1_to_milestones_table_cycle_milestones_and_deposits(route_runs):
+    """Environment files -> oracle dose -> plain-Python chain -> the Sec. 4.3/4.4 rows."""
+    k, run = route_runs['RAK']
+    got = _annual_milestones(run)
+    paper = ref.table_cycle_milestones
+    for name in MILESTONES:
+        # Table cycle_milestones, DESIGN.md s.4: +-5 %, and between the in-service samples.
+        assert abs(got[name] / paper['Marrakech'][name] - 1) <= 0.05, (name, got)
+        assert paper['Richardson'][name] < got[name] < paper['Sallee'][name], (name, got)
+    dep = [_geomean([_mean_deposit_mg(k, run, w, 862)[j] for w in range(4)])
+           for j in range(4)]
+    for g, p in zip(dep, ref.sec44_deposit_n862_mg):  # Sec. 4.4, +-5 %
+        assert abs(g / p - 1) <= 0.05, (dep, ref.sec44_deposit_n862_mg)
+
+
+def test_oracle_layer1_route_ordering_sec45(route_runs):
+    # Sec. 4.5: Beijing reaches every milestone first, then Marrakech, then the Canaries.
+    got = {code: _annual_milestones(run) for code, (_k, run) in route_runs.items()}
+    for name in MILESTONES:
+        assert got['PEK'][name] < got['RAK'][name] < got['LPA'][name], (name, got)
