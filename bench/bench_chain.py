@@ -40,7 +40,7 @@ from hpcfoul_ros.core.chain.flight_profile import load_flight_profile
 from hpcfoul_ros.core.chain.parameters import EngineParameters, default_engine
 from hpcfoul_ros.core.drivers.fleet import Fleet
 from hpcfoul_ros.core.drivers.model import ChainModel, FlightResult, HpcFoulingModel
-from hpcfoul_ros.core.drivers.scenarios import season_doses_mg
+from hpcfoul_ros.core.drivers.scenarios import season_doses_kg
 from hpcfoul_ros.core.errors import check_range
 from hpcfoul_ros.core.units import MG_PER_KG
 
@@ -282,7 +282,7 @@ def random_seasonal_doses(engine: EngineParameters, n_engines: int, n_flights: i
     prof = load_flight_profile()
     flow = load_mass_flow(None, engine.mass_flow)
     codes = envs.codes()
-    table = np.array([[season_doses_mg(engine, envs, a, prof, flow)[s] for s in SEASONS]
+    table = np.array([[season_doses_kg(engine, envs, a, prof, flow)[s] for s in SEASONS]
                       for a in codes])
     rng = np.random.default_rng(seed)
     airport = rng.integers(len(codes), size=n_engines)
@@ -290,10 +290,11 @@ def random_seasonal_doses(engine: EngineParameters, n_engines: int, n_flights: i
     doses = np.empty((n_flights, n_engines))
     for n in range(n_flights):
         season = (start + n // flights_per_season) % 4
-        doses[n] = table[airport, season] / MG_PER_KG
+        doses[n] = table[airport, season]
     doses *= rng.lognormal(0.0, spread, size=doses.shape)
-    info = {'airports': codes, 'dose_by_season_mg': {a: dict(zip(SEASONS, row.tolist()))
-                                                     for a, row in zip(codes, table)}}
+    info = {'airports': codes,
+            'dose_by_season_mg': {a: dict(zip(SEASONS, (row * MG_PER_KG).tolist()))
+                                  for a, row in zip(codes, table)}}
     return doses, info
 
 

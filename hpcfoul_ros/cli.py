@@ -26,8 +26,7 @@ from .core.drivers.scenarios import (
     REFERENCE_MILESTONES,
     annualised,
     milestones,
-    season_doses_mg,
-    validate_dose_sequence,
+    season_doses_kg,
 )
 from .core.errors import HpcFoulError
 from .core.model_setup import ModelSetup, UserProfile
@@ -101,13 +100,18 @@ def cmd_baseline(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def read_dose_csv(path: str | Path) -> np.ndarray:
-    """Per-flight doses [mg] from a CSV with header ``dose_mg``."""
+    """Per-flight doses [mg] from a CSV with header ``dose_mg``, each finite and >= 0.
+
+    An invalid row is an :class:`HpcFoulError` naming the file, the row and the range.
+    """
     rows = read_csv(path, ('dose_mg',))
-    vals = [csv_number(str(path), line, 'dose_mg', rec) for line, rec in rows]
-    try:
-        return validate_dose_sequence(vals)
-    except HpcFoulError as err:
-        raise HpcFoulError(f'{path}: {err}') from None
+    arr = np.array([csv_number(str(path), line, 'dose_mg', rec) for line, rec in rows], float)
+    bad = ~np.isfinite(arr) | (arr < 0)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise HpcFoulError(f'{path}: dose_mg: row {i + 1} = {float(arr[i])!r} is outside the '
+                           'valid range [0, inf) (finite)')
+    return arr
 
 
 CHAIN_COLUMNS = (['cycle', 'dose_mg', 'eta_hpc', 'delta_eta', 'd_overall']
@@ -187,18 +191,18 @@ def _season(value: str) -> str:
 
 def cmd_milestones(args: argparse.Namespace) -> dict[str, Any]:
     ctx = Context(args)
-    doses = season_doses_mg(ctx.engine, ctx.environments, args.airport, ctx.profile, ctx.flow)
+    doses = season_doses_kg(ctx.engine, ctx.environments, args.airport, ctx.profile, ctx.flow)
     if args.season:
         season = _season(args.season)
         const = {s: doses[season] for s in SEASONS}
         res = annualised(ctx.chain, const, args.flights_per_season)
         ms = res.window_milestones[season]
         out: dict[str, Any] = {'airport': args.airport, 'mode': f'constant {season}',
-                               'dose_mg': doses[season], **ms}
+                               'dose_mg': doses[season] * MG_PER_KG, **ms}
     else:
         res = annualised(ctx.chain, doses, args.flights_per_season)
         out = {'airport': args.airport, 'mode': 'annualised', **res.milestones,
-               'dose_by_season_mg': doses, 'windows': res.window_milestones,
+               'dose_by_season_mg': res.dose_by_season_mg, 'windows': res.window_milestones,
                'flights_per_season': args.flights_per_season,
                'references': REFERENCE_MILESTONES}
     if not args.json:

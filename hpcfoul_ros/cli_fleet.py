@@ -3,7 +3,7 @@
 Engines are assigned to the given airports in turn (engine e flies from
 ``airports[e % len(airports)]``), each starts its season window in a random
 season (``--seed``) and flies that airport's return-flight dose of the current
-season (``core.scenarios.season_doses_mg``), ``--flights-per-season`` flights per
+season (``core.drivers.scenarios.season_doses_kg``), ``--flights-per-season`` flights per
 season (DESIGN.md s.3). All engines advance together, one numpy pass per
 flight (:class:`hpcfoul_ros.core.drivers.fleet.Fleet`); the milestones N25..N90 are
 found while stepping, so without ``--history`` memory does not grow with the
@@ -24,7 +24,7 @@ import numpy as np
 
 from .core.chain.environment import SEASONS
 from .core.drivers.fleet import MILESTONE_LEVELS, Fleet, FleetSummary
-from .core.drivers.scenarios import SeasonWindowDoses, season_doses_mg
+from .core.drivers.scenarios import SeasonWindowDoses, season_doses_kg
 from .core.errors import HpcFoulError
 from .core.units import MG_PER_KG
 
@@ -75,13 +75,13 @@ def cmd_fleet(args: argparse.Namespace) -> dict[str, Any]:
         if a not in ctx.environments.codes():
             raise HpcFoulError(f'--airports: {a!r} is not one of '
                                f'{", ".join(ctx.environments.codes())}')
-    by_airport = {a: season_doses_mg(ctx.engine, ctx.environments, a, ctx.profile, ctx.flow)
+    by_airport = {a: season_doses_kg(ctx.engine, ctx.environments, a, ctx.profile, ctx.flow)
                   for a in airports}
     rng = np.random.default_rng(args.seed)
     airport_idx = np.arange(n_eng) % len(airports)
     start = rng.integers(4, size=n_eng)
     table = np.array([[by_airport[a][s] for s in SEASONS] for a in airports])[airport_idx]
-    schedule = SeasonWindowDoses(table / MG_PER_KG, start, args.flights_per_season)
+    schedule = SeasonWindowDoses(table, start, args.flights_per_season)
     fleet = Fleet(n_eng, chain=ctx.chain, history=args.history)
     bar = _progress(n_fl, args.no_progress)
     t0 = time.perf_counter()

@@ -23,6 +23,7 @@ from .core.model_setup import ModelSetup
 from .core.streaming.health import combine, efficiency_health, input_health
 from .core.streaming.state_store import load_state, reset_state, save_state
 from .core.streaming.tracker import EngineTracker
+from .core.units import MG_PER_KG
 from .node_output import StatePublisher, number_of, text_of
 from .node_params import PARAMETERS, ParameterError, default_state_file, validate_parameters
 
@@ -168,7 +169,7 @@ class EngineNode(Node):
         self.publish_state(stamp)
         response.success = saved
         response.message = (f'wash recorded at cycle {self.tracker.model.state.cycles}: '
-                            f'removed {removed_kg * 1e6:.3f} mg (recovery fraction '
+                            f'removed {removed_kg * MG_PER_KG:.3f} mg (recovery fraction '
                             f'{self.tracker.config.wash_recovery_fraction:g})'
                             + ('' if saved else f'; state save failed: {self._save_error}'))
         return response

@@ -33,7 +33,7 @@ from .core.drivers.scenarios import (
     MILESTONE_LEVELS,
     REFERENCE_MILESTONES,
     annualised,
-    season_doses_mg,
+    season_doses_kg,
 )
 from .core.errors import HpcFoulError
 from .jsonable import jsonable
@@ -82,11 +82,11 @@ def season_study(ctx: ModelContext, airport: str = 'RAK', cycles: int = 360,
     """
     if isinstance(cycles, bool) or not isinstance(cycles, int) or cycles < 1:
         raise HpcFoulError(f'--cycles: expected an integer >= 1, got {cycles!r}')
-    doses = season_doses_mg(ctx.engine, ctx.environments, airport, ctx.profile, ctx.flow)
+    doses = season_doses_kg(ctx.engine, ctx.environments, airport, ctx.profile, ctx.flow)
     res = annualised(ctx.chain, doses, flights_per_season, n_flights=cycles)
     curves = {s: res.mean_deposit_mg[i, :, 0] for i, s in enumerate(SEASONS)}
     return {'airport': airport, 'cycles': cycles, 'flights_per_season': flights_per_season,
-            'dose_by_season_mg': doses,
+            'dose_by_season_mg': res.dose_by_season_mg,
             'stage1_deposit_mg': {s: float(c[-1]) for s, c in curves.items()},
             'curves_mg': {s: c.tolist() for s, c in curves.items()}}
 
@@ -94,7 +94,7 @@ def season_study(ctx: ModelContext, airport: str = 'RAK', cycles: int = 360,
 def annualised_study(ctx: ModelContext, airport: str = 'RAK',
                      flights_per_season: int = 360) -> dict[str, Any]:
     """Figs. 6, 8, 9: annualised d, mean deposit per blade and eta_HPC versus cycles."""
-    doses = season_doses_mg(ctx.engine, ctx.environments, airport, ctx.profile, ctx.flow)
+    doses = season_doses_kg(ctx.engine, ctx.environments, airport, ctx.profile, ctx.flow)
     res = annualised(ctx.chain, doses, flights_per_season)
     d = res.annual_d_overall
     dep = res.annual_deposit_mg
@@ -107,7 +107,7 @@ def annualised_study(ctx: ModelContext, airport: str = 'RAK',
                         'eta_hpc': float(eta[n - 1]),
                         'deposit_mg': dep[n - 1].tolist()}
     return {'airport': airport, 'flights_per_season': flights_per_season,
-            'dose_by_season_mg': doses, 'milestones': res.milestones,
+            'dose_by_season_mg': res.dose_by_season_mg, 'milestones': res.milestones,
             'window_milestones': res.window_milestones, 'at_milestones': at,
             'eta_clean': ctx.chain.eta_clean, 'delta_eta_inf': ctx.chain.delta_eta_inf,
             'cycles': list(range(1, d.size + 1)), 'd_overall': d.tolist(),
@@ -121,11 +121,11 @@ def route_study(ctx: ModelContext, airports: Sequence[str] = ('LPA', 'RAK', 'PEK
     out: dict[str, Any] = {'airports': {}, 'curves': {}, 'dose_by_season_mg': {},
                            'flights_per_season': flights_per_season}
     for code in airports:
-        doses = season_doses_mg(ctx.engine, ctx.environments, code, ctx.profile, ctx.flow)
+        doses = season_doses_kg(ctx.engine, ctx.environments, code, ctx.profile, ctx.flow)
         res = annualised(ctx.chain, doses, flights_per_season)
         out['airports'][code] = dict(res.milestones)
         out['curves'][code] = res.annual_d_overall.tolist()
-        out['dose_by_season_mg'][code] = doses
+        out['dose_by_season_mg'][code] = res.dose_by_season_mg
     return out
 
 

@@ -18,8 +18,7 @@ from hpcfoul_ros.core import (
     default_environments,
     default_flight_profile,
 )
-from hpcfoul_ros.core.drivers.scenarios import annualised, season_doses_mg
-from hpcfoul_ros.core.units import MG_PER_KG
+from hpcfoul_ros.core.drivers.scenarios import annualised, season_doses_kg
 
 
 def run_json(capsys, *argv):
@@ -35,7 +34,7 @@ def test_fleet_engines_follow_their_airport_and_start_season(capsys):
     assert [r['airport'] for r in rows] == ['RAK', 'PEK'] * 4  # assigned in turn
     chain = ChainModel()
     env, prof = default_environments(), default_flight_profile()
-    windows = {a: annualised(chain, season_doses_mg(default_engine(), env, a, prof),
+    windows = {a: annualised(chain, season_doses_kg(default_engine(), env, a, prof),
                              n_flights=1500).window_milestones for a in ('RAK', 'PEK')}
     for r in rows:
         # Same season window as `hpcfoul milestones` (DESIGN.md s.3 definitions).
@@ -45,12 +44,12 @@ def test_fleet_engines_follow_their_airport_and_start_season(capsys):
     assert len({r['start_season'] for r in rows}) > 1  # start seasons are drawn
     # Final state equals the single-engine path for one engine (issue 6: to 1e-12).
     r = rows[3]
-    doses = season_doses_mg(default_engine(), env, r['airport'], prof)
+    doses = season_doses_kg(default_engine(), env, r['airport'], prof)
     seasons = ('DJF', 'MAM', 'JJA', 'SON')
     i0 = seasons.index(r['start_season'])
     m = HpcFoulingModel(chain=chain)
     for n in range(1500):
-        res = m.advance((doses[seasons[(i0 + n // 360) % 4]]) / MG_PER_KG)
+        res = m.advance(doses[seasons[(i0 + n // 360) % 4]])
     assert_allclose(r['stator_mg_per_blade'], res.stator_mg, rtol=1e-12)
     assert_allclose(r['eta_hpc'], res.eta_hpc, rtol=1e-12)
     assert abs(r['d_overall'] - res.d_overall) <= 1e-12

@@ -25,7 +25,7 @@ from hpcfoul_ros.core import (
     default_flight_profile,
 )
 from hpcfoul_ros.core.chain.stacking import clean_and_asymptotic
-from hpcfoul_ros.core.drivers.scenarios import annualised, cycles_to_threshold, season_doses_mg
+from hpcfoul_ros.core.drivers.scenarios import annualised, cycles_to_threshold, season_doses_kg
 from hpcfoul_ros.core.units import MG_PER_KG
 
 REL = 1e-9
@@ -117,7 +117,7 @@ def chain():
 @pytest.fixture(scope='module')
 def doses():
     e, env, prof = default_engine(), default_environments(), default_flight_profile()
-    return {a: season_doses_mg(e, env, a, prof) for a in AIRPORTS}
+    return {a: season_doses_kg(e, env, a, prof) for a in AIRPORTS}  # [kg]
 
 
 def test_pin_clean_baseline():
@@ -135,7 +135,8 @@ def test_pin_clean_baseline():
 
 @pytest.mark.parametrize('airport', AIRPORTS)
 def test_pin_per_flight_doses(doses, airport):
-    assert doses[airport] == pytest.approx(DOSE_MG[airport], rel=REL)
+    got_mg = {s: d * MG_PER_KG for s, d in doses[airport].items()}
+    assert got_mg == pytest.approx(DOSE_MG[airport], rel=REL)
 
 
 @pytest.mark.parametrize('airport', AIRPORTS)
@@ -148,7 +149,8 @@ def test_pin_annualised_milestones_and_deposits_at_862(chain, doses, airport):
 
 
 def test_pin_design_dose_set(chain):
-    res = annualised(chain, {'JJA': 1012.0, 'MAM': 600.0, 'SON': 420.0, 'DJF': 188.0})
+    design_mg = {'JJA': 1012.0, 'MAM': 600.0, 'SON': 420.0, 'DJF': 188.0}
+    res = annualised(chain, {s: d / MG_PER_KG for s, d in design_mg.items()})
     assert res.window_milestones == DESIGN_SET['window']
     assert res.milestones == pytest.approx(DESIGN_SET['milestones'], rel=REL)
     assert list(res.annual_deposit_mg[862 - 1]) == pytest.approx(
@@ -165,5 +167,5 @@ def test_pin_flight_by_flight_state_and_cycles_to_threshold(chain, doses):
     assert list(res.rotor_mg) == pytest.approx(pin['rotor_mg'], rel=REL)
     assert res.exit_dose_mg == pytest.approx(pin['exit_dose_mg'], rel=REL)
     fresh = HpcFoulingModel(chain=chain).state
-    got = cycles_to_threshold(chain, fresh, doses['RAK']['JJA'] / MG_PER_KG, 0.0025)
+    got = cycles_to_threshold(chain, fresh, doses['RAK']['JJA'], 0.0025)
     assert got == CYCLES_TO_THRESHOLD_RAK_JJA  # an integer count, exact

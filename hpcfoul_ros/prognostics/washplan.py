@@ -88,20 +88,20 @@ def interval_grid(max_interval: int) -> np.ndarray:
     return grid.astype(np.int64)
 
 
-def _simulate(chain: ChainModel, dose_by_season_mg: dict[str, float], econ: WashEconomics,
+def _simulate(chain: ChainModel, dose_by_season_kg: dict[str, float], econ: WashEconomics,
               intervals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Mean loss -delta_eta per flight and washes per flight for each interval [-]."""
     n_t = intervals.size
     n_fl = econ.flights_per_year * econ.horizon_years
     fps = max(1, econ.flights_per_year // len(SEASONS))
-    doses = np.stack([season_window_doses(dose_by_season_mg, s, n_fl, fps) for s in SEASONS])
+    doses = np.stack([season_window_doses(dose_by_season_kg, s, n_fl, fps) for s in SEASONS])
     rows = np.repeat(intervals, len(SEASONS))  # row = (interval, start season)
     kern = ChainKernel(chain.engine, block=rows.size)
     s = np.zeros((4, rows.size))
     r = np.zeros((4, rows.size))
     eta = np.empty(rows.size)
     loss_sum = np.zeros(rows.size)
-    dose_cols = np.ascontiguousarray((np.tile(doses, (n_t, 1)) / MG_PER_KG).T)  # (flights, rows)
+    dose_cols = np.ascontiguousarray(np.tile(doses, (n_t, 1)).T)  # (flights, rows) [kg]
     keep = 1.0 - econ.recovery_fraction
     for n in range(n_fl):
         kern.step(s, r, dose_cols[n])
@@ -120,9 +120,11 @@ def _curve(grid: np.ndarray, cost: np.ndarray) -> list[dict[str, Any]]:
     return [{'interval_flights': int(t), 'cost_per_flight': float(c)} for t, c in zip(grid, cost)]
 
 
-def wash_plan(chain: ChainModel, dose_by_season_mg: dict[str, float], econ: WashEconomics,
+def wash_plan(chain: ChainModel, dose_by_season_kg: dict[str, float], econ: WashEconomics,
               max_interval: int = 3000) -> dict[str, Any]:
     """The optimum interval, its cost, the curve and the optimum's sensitivities.
+
+    ``dose_by_season_kg``: the airport's return-flight dose per season [kg].
 
     ``sensitivity`` lists the optimum at the ends of the fuel-sensitivity range
     (with their curves), at full (or 0.6) recovery, at 1.5x fuel price and at 2x
@@ -130,7 +132,7 @@ def wash_plan(chain: ChainModel, dose_by_season_mg: dict[str, float], econ: Wash
     """
     grid = interval_grid(max_interval)
     never = econ.flights_per_year * econ.horizon_years + 1  # no wash within the horizon
-    loss_all, _ = _simulate(chain, dose_by_season_mg, econ, np.r_[grid, never])
+    loss_all, _ = _simulate(chain, dose_by_season_kg, econ, np.r_[grid, never])
     loss, washes = loss_all[:-1], 1.0 / grid.astype(float)
 
     def best(e: WashEconomics, lo: np.ndarray, wa: np.ndarray) -> tuple[int, np.ndarray]:
@@ -141,7 +143,7 @@ def wash_plan(chain: ChainModel, dose_by_season_mg: dict[str, float], econ: Wash
     out: dict[str, Any] = {
         'airport': '', 'interval_flights': int(grid[b]), 'cost_per_flight': float(cost[b]),
         'curve': _curve(grid, cost), 'currency': econ.currency,
-        'dose_by_season_mg': dict(dose_by_season_mg),
+        'dose_by_season_mg': {k: v * MG_PER_KG for k, v in dose_by_season_kg.items()},
         'economics': {k: getattr(econ, k) for k in econ.__dataclass_fields__},
         'cost_per_wash': econ.cost_per_wash,
         'no_wash_cost_per_flight': float(econ.cost_per_loss * loss_all[-1]),
@@ -159,7 +161,7 @@ def wash_plan(chain: ChainModel, dose_by_season_mg: dict[str, float], econ: Wash
                         ('wash_cost_usd', econ.wash_cost_usd * 2.0),
                         ('recovery_fraction', 1.0 if econ.recovery_fraction < 1.0 else 0.6)):
         alt = replace(econ, **{name: value})
-        lo, wa = (_simulate(chain, dose_by_season_mg, alt, grid) if name == 'recovery_fraction'
+        lo, wa = (_simulate(chain, dose_by_season_kg, alt, grid) if name == 'recovery_fraction'
                   else (loss, washes))
         bb, c = best(alt, lo, wa)
         out['sensitivity'].append({'parameter': name, 'value': value,
@@ -171,7 +173,7 @@ def wash_plan(chain: ChainModel, dose_by_season_mg: dict[str, float], econ: Wash
 def run_wash_plan(args: Any) -> dict[str, Any]:
     """``hpcfoul wash-plan`` body: load economics and doses, plan, print/plot."""
     from ..cli import Context
-    from ..core.drivers.scenarios import season_doses_mg
+    from ..core.drivers.scenarios import season_doses_kg
 
     econ = load_wash_economics(args.economics)
     if args.flights_per_year is not None:
@@ -184,7 +186,7 @@ def run_wash_plan(args: Any) -> dict[str, Any]:
     if airport not in ctx.environments.codes():
         raise HpcFoulError(f'--airport: {args.airport!r} is not one of '
                            f'{", ".join(ctx.environments.codes())}')
-    doses = season_doses_mg(ctx.engine, ctx.environments, airport, ctx.profile, ctx.flow)
+    doses = season_doses_kg(ctx.engine, ctx.environments, airport, ctx.profile, ctx.flow)
     out = wash_plan(ctx.chain, doses, econ, args.max_interval)
     out['airport'] = airport
     if args.plot:

@@ -33,7 +33,7 @@ from hpcfoul_ros.core.drivers.scenarios import (
     SeasonWindowDoses,
     annualised,
     milestones,
-    season_doses_mg,
+    season_doses_kg,
 )
 from hpcfoul_ros.core.units import MG_PER_KG
 
@@ -141,11 +141,11 @@ def test_milestones_keep_first_crossing_through_a_wash(chain):
 
 def test_season_windows_reproduce_annualised_window_milestones(chain):
     # DESIGN.md s.3: season window s starts in s and cycles DJF -> MAM -> JJA -> SON.
-    doses = season_doses_mg(default_engine(), default_environments(), 'RAK',
+    doses = season_doses_kg(default_engine(), default_environments(), 'RAK',
                             default_flight_profile())
     ann = annualised(chain, doses, n_flights=1500)
     table = np.tile([doses[s] for s in SEASONS], (4, 1))
-    sched = SeasonWindowDoses(table / MG_PER_KG, np.arange(4))
+    sched = SeasonWindowDoses(table, np.arange(4))
     fleet = Fleet(4, chain=chain)
     fleet.run(sched.flights(1500))
     for i, s in enumerate(SEASONS):

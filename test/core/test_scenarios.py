@@ -20,7 +20,7 @@ from hpcfoul_ros.core.drivers.scenarios import (
     annualised,
     cycles_to_threshold,
     milestones,
-    season_doses_mg,
+    season_doses_kg,
     season_window_doses,
 )
 from hpcfoul_ros.core.units import MG_PER_KG
@@ -37,7 +37,7 @@ def chain():
 @pytest.fixture(scope='module')
 def route_results(chain):
     e, env, prof = default_engine(), default_environments(), default_flight_profile()
-    return {a: annualised(chain, season_doses_mg(e, env, a, prof)) for a in ('LPA', 'RAK', 'PEK')}
+    return {a: annualised(chain, season_doses_kg(e, env, a, prof)) for a in ('LPA', 'RAK', 'PEK')}
 
 
 def test_rak_annualised_milestones_table_cycle_milestones(route_results):
@@ -52,7 +52,7 @@ def test_rak_annualised_milestones_table_cycle_milestones(route_results):
 
 def test_design_dose_set_reproduces_milestones_and_deposits(chain):
     """DESIGN.md s.4: doses 1012/600/420/188 mg give 114/262/525/848 and 99.3/85.6/68.7/56.6."""
-    res = annualised(chain, ref.fig_per_flight_dose_rak_mg)
+    res = annualised(chain, {s: d / MG_PER_KG for s, d in ref.fig_per_flight_dose_rak_mg.items()})
     assert [round(res.milestones[n]) for n in NAMES] == [114, 262, 525, 848]
     np.testing.assert_allclose(res.annual_deposit_mg[861], [99.3, 85.6, 68.7, 56.6], atol=0.05)
 

@@ -10,10 +10,12 @@ import pytest
 from hpcfoul_ros.cli import main
 from hpcfoul_ros.core.configio import load_yaml, package_config_dir
 from hpcfoul_ros.core.drivers.model import ChainModel
+from hpcfoul_ros.core.units import MG_PER_KG
 from hpcfoul_ros.prognostics.washplan import load_wash_economics, wash_plan
 
 # DESIGN.md s.4: the RAK dose set that reproduces the paper's milestones [mg].
 RAK = {'DJF': 188.0, 'MAM': 600.0, 'JJA': 1012.0, 'SON': 420.0}
+RAK_KG = {s: d / MG_PER_KG for s, d in RAK.items()}
 
 
 def test_every_economic_input_is_documented():
@@ -44,9 +46,9 @@ def _econ(tmp_path, **over):
 
 def test_cheap_wash_has_interior_optimum_and_cost_moves_it(tmp_path):
     chain = ChainModel()
-    cheap = wash_plan(chain, RAK, _econ(tmp_path, wash_cost_usd=100.0, downtime_h=0.0),
+    cheap = wash_plan(chain, RAK_KG, _econ(tmp_path, wash_cost_usd=100.0, downtime_h=0.0),
                       max_interval=800)
-    dear = wash_plan(chain, RAK, _econ(tmp_path, wash_cost_usd=200.0, downtime_h=0.0),
+    dear = wash_plan(chain, RAK_KG, _econ(tmp_path, wash_cost_usd=200.0, downtime_h=0.0),
                      max_interval=800)
     for plan in (cheap, dear):
         x = [p['interval_flights'] for p in plan['curve']]

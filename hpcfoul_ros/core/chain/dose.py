@@ -131,12 +131,22 @@ def integrate_held(time_s: ArrayLike, rate_kg_s: ArrayLike, phase: list[str],
 
 @dataclass(frozen=True)
 class FlightDose:
-    """Dose of one flight: total and per phase [mg]."""
+    """Dose of one flight: total and per phase [kg]; the ``*_mg`` views are for the edges."""
 
     airport: str
     season: str
-    dose_mg: float
-    phases_mg: dict[str, float]
+    dose_kg: float
+    phases_kg: dict[str, float]
+
+    @property
+    def dose_mg(self) -> float:
+        """Total dose [mg] (edge view, :data:`~..units.MG_PER_KG`)."""
+        return self.dose_kg * MG_PER_KG
+
+    @property
+    def phases_mg(self) -> dict[str, float]:
+        """Dose per phase [mg] (edge view)."""
+        return {k: v * MG_PER_KG for k, v in self.phases_kg.items()}
 
 
 def flight_dose(engine: EngineParameters, airport: AirportEnvironment, season: str,
@@ -162,7 +172,7 @@ def flight_dose(engine: EngineParameters, airport: AirportEnvironment, season: s
     Returns
     -------
     FlightDose
-        Total and per-phase dose [mg].
+        Total and per-phase dose [kg].
 
     Notes
     -----
@@ -171,5 +181,5 @@ def flight_dose(engine: EngineParameters, airport: AirportEnvironment, season: s
     flow = flow or SurrogateMassFlow(engine.mass_flow)
     s = profile.sample(airport, period_s)
     rate = dose_rate_kg_s(engine, flow, airport, season, s.altitude_m, s.mach, s.n1_pct)
-    phases = {k: v * MG_PER_KG for k, v in integrate_held(s.time_s, rate, s.phase).items()}
+    phases = integrate_held(s.time_s, rate, s.phase)
     return FlightDose(airport.code, season, float(sum(phases.values())), phases)

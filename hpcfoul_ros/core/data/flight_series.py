@@ -251,14 +251,32 @@ def build_series(traj: Trajectory, environments: EnvironmentSet, profile: Flight
 
 @dataclass(frozen=True)
 class SeriesDoses:
-    """Per-flight doses of a series [mg]; ``pending_mg``: after the last touchdown."""
+    """Per-flight doses of a series [kg]; ``pending_kg``: after the last touchdown.
 
-    flights_mg: list[float]
+    The ``*_mg`` properties are the milligram views the edges (CLI JSON) print.
+    """
+
+    flights_kg: list[float]
     touchdown_ns: list[int]
-    phases_mg: list[dict[str, float]]
-    pending_mg: float
+    phases_kg: list[dict[str, float]]
+    pending_kg: float
     gaps: int
     seasons: list[str]
+
+    @property
+    def flights_mg(self) -> list[float]:
+        """Per-flight doses [mg]."""
+        return [d * MG_PER_KG for d in self.flights_kg]
+
+    @property
+    def phases_mg(self) -> list[dict[str, float]]:
+        """Per-flight dose by phase [mg]."""
+        return [{k: v * MG_PER_KG for k, v in p.items()} for p in self.phases_kg]
+
+    @property
+    def pending_mg(self) -> float:
+        """Dose after the last touchdown [mg]."""
+        return self.pending_kg * MG_PER_KG
 
 
 def series_doses(series: FlightSeries, engine: EngineParameters, flow: MassFlowModel,
@@ -294,8 +312,7 @@ def series_doses(series: FlightSeries, engine: EngineParameters, flow: MassFlowM
     doses, phases, tds, sea = [], [], [], []
     for i in range(len(bounds) - 1):
         a, b = bounds[i], bounds[i + 1]
-        part = {k: v * MG_PER_KG for k, v in integrate_held(
-            time_s[a:b + 1], rate[a:b + 1], series.phase[a:b + 1].tolist()).items()}
+        part = integrate_held(time_s[a:b + 1], rate[a:b + 1], series.phase[a:b + 1].tolist())
         total = float(sum(part.values()))
         if i < len(series.touchdowns):
             doses.append(total)

@@ -67,7 +67,7 @@ from .calibration_config import (
 from .scenarios import (
     MilestoneTracker,
     geometric_mean,
-    season_doses_mg,
+    season_doses_kg,
     window_dose_table,
     window_season,
 )
@@ -109,7 +109,7 @@ def _d_overall_history(kernel: ChainKernel, doses_kg: np.ndarray, s: np.ndarray,
     return d.T
 
 
-def simulate_grid(engines: Sequence[EngineParameters], dose_by_season_mg: Mapping[str, float],
+def simulate_grid(engines: Sequence[EngineParameters], dose_by_season_kg: Mapping[str, float],
                   levels: Sequence[int], *, dose_scale: Sequence[float] | None = None,
                   flights_per_season: int = 360, max_flights: int = 50_000,
                   block: int = 256) -> np.ndarray:
@@ -120,8 +120,8 @@ def simulate_grid(engines: Sequence[EngineParameters], dose_by_season_mg: Mappin
     engines : sequence of EngineParameters
         P parameter sets (deposition constants and ``bridge.exponent`` are taken per set;
         deterioration and stacking from the first).
-    dose_by_season_mg : mapping
-        Return-flight inlet dose per season [mg] of the starting engine.
+    dose_by_season_kg : mapping
+        Return-flight inlet dose per season [kg] of the starting engine.
     levels : sequence of int
         Milestone levels n (N_n = first crossing of d_overall = n/100).
     dose_scale : sequence of float, optional
@@ -142,7 +142,7 @@ def simulate_grid(engines: Sequence[EngineParameters], dose_by_season_mg: Mappin
     """
     engines = list(engines)
     n_sets = len(engines)
-    table = window_dose_table(dose_by_season_mg) / MG_PER_KG  # (W, 4) kg
+    table = window_dose_table(dose_by_season_kg)  # (W, 4) kg
     n_win = table.shape[0]
     scale = np.ones(n_sets) if dose_scale is None else np.asarray(dose_scale, float)
     kernel = ChainKernel.per_engine(engines, n_win)
@@ -162,7 +162,7 @@ def simulate_grid(engines: Sequence[EngineParameters], dose_by_season_mg: Mappin
     return geometric_mean(per_window, axis=1)
 
 
-def annualised_trajectories(engine: EngineParameters, dose_by_season_mg: Mapping[str, float],
+def annualised_trajectories(engine: EngineParameters, dose_by_season_kg: Mapping[str, float],
                             n_flights: int, exponents: Sequence[float],
                             flights_per_season: int = 360) -> np.ndarray:
     """Annualised d_overall(N), N = 1..n_flights, for each bridge exponent.
@@ -171,8 +171,8 @@ def annualised_trajectories(engine: EngineParameters, dose_by_season_mg: Mapping
     ----------
     engine : EngineParameters
         Parameter set (its bridge exponent is replaced by each of ``exponents``).
-    dose_by_season_mg : mapping
-        Return-flight inlet dose per season [mg].
+    dose_by_season_kg : mapping
+        Return-flight inlet dose per season [kg].
     n_flights : int
         Horizon [flights].
     exponents : sequence of float
@@ -187,7 +187,7 @@ def annualised_trajectories(engine: EngineParameters, dose_by_season_mg: Mapping
         affect deposition), read out by the kernel once per exponent, geometric mean
         over the season windows (DESIGN.md s.3).
     """
-    table = window_dose_table(dose_by_season_mg) / MG_PER_KG
+    table = window_dose_table(dose_by_season_kg)
     n_win = table.shape[0]
     kernel = ChainKernel(engine)
     season_pos = window_season(0, np.arange(n_flights), flights_per_season)
@@ -307,12 +307,12 @@ def _select(stage: str, names: tuple[str, ...], axes: tuple[np.ndarray, ...],
     return best, float(objective[idx]), ties
 
 
-def run_grid_stage(stage: str, engine: EngineParameters, dose_by_season_mg: Mapping[str, float],
+def run_grid_stage(stage: str, engine: EngineParameters, dose_by_season_kg: Mapping[str, float],
                    cfg: CalibrationConfig, progress: ProgressCallback | None = None,
                    ) -> StageResult:
     """Exhaustive grid of Layer-1 stage ``A``, ``B`` or ``C`` against the milestone targets.
 
-    ``dose_by_season_mg`` is the calibration airport's return-flight dose with the
+    ``dose_by_season_kg`` is the calibration airport's return-flight dose [kg] with the
     transmission factors of ``engine``; Stage B rescales it by beta_F beta_L.
     """
     check_choice('stage', stage, ('A', 'B', 'C'))
@@ -332,7 +332,7 @@ def run_grid_stage(stage: str, engine: EngineParameters, dose_by_season_mg: Mapp
         scale = [e.transmission.fan_transmission * e.transmission.lpc_transmission / beta0
                  for e in engines]
         pred[lo:lo + len(chunk)] = simulate_grid(
-            engines, dose_by_season_mg, levels, dose_scale=scale,
+            engines, dose_by_season_kg, levels, dose_scale=scale,
             flights_per_season=cfg.flights_per_season, max_flights=cfg.max_flights)
         if progress is not None:
             progress(stage, min(lo + cfg.chunk_size, total), total)
@@ -344,13 +344,13 @@ def run_grid_stage(stage: str, engine: EngineParameters, dose_by_season_mg: Mapp
                        jbest, ties, start, tuple(f'N{n}' for n in levels))
 
 
-def run_bridge_stage(engine: EngineParameters, dose_by_season_mg: Mapping[str, float],
+def run_bridge_stage(engine: EngineParameters, dose_by_season_kg: Mapping[str, float],
                      cfg: CalibrationConfig, progress: ProgressCallback | None = None,
                      ) -> StageResult:
     """Layer 2: ``beta_star`` grid on the weighted log error against the reference trajectory."""
     axis = cfg.grids['exponent'].values()
     n_flights = int(math.ceil(float(np.max(cfg.reference_cycles))))
-    curves = annualised_trajectories(engine, dose_by_season_mg, n_flights, axis,
+    curves = annualised_trajectories(engine, dose_by_season_kg, n_flights, axis,
                                      cfg.flights_per_season)
     obj = trajectory_objective(curves, cfg.reference_cycles, cfg.reference_d,
                                cfg.reference_weights)
@@ -371,8 +371,13 @@ class CalibrationResult:
     stages: dict[str, StageResult]
     optimum: dict[str, float]
     engine: EngineParameters
-    dose_by_season_mg: dict[str, float]
+    dose_by_season_kg: dict[str, float]
     airport: str
+
+    @property
+    def dose_by_season_mg(self) -> dict[str, float]:
+        """The calibrated engine's return-flight dose per season [mg] (edge view)."""
+        return {k: v * MG_PER_KG for k, v in self.dose_by_season_kg.items()}
 
     def identifiable(self) -> dict[str, float]:
         """The combinations the milestone data fix: k_c k_h (M_inf) and beta_F beta_L (dose)."""
@@ -421,7 +426,7 @@ def calibrate(engine: EngineParameters, environments: EnvironmentSet, profile: F
     """
     for s in stages:
         check_choice('stage', s, STAGES)
-    doses = season_doses_mg(engine, environments, cfg.airport, profile, flow)
+    doses = season_doses_kg(engine, environments, cfg.airport, profile, flow)
     beta0 = engine.transmission.fan_transmission * engine.transmission.lpc_transmission
     current = engine
     results: dict[str, StageResult] = {}

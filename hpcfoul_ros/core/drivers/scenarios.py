@@ -40,7 +40,7 @@ __all__ = [
     'cycles_to_threshold',
     'geometric_mean',
     'milestones',
-    'season_doses_mg',
+    'season_doses_kg',
     'season_window_doses',
     'window_dose_table',
     'window_season',
@@ -197,14 +197,14 @@ def window_season(start: np.ndarray | int, flight: np.ndarray | int,
     return (np.asarray(start) + np.asarray(flight) // int(flights_per_season)) % 4
 
 
-def season_window_doses(dose_by_season_mg: Mapping[str, float], start: str, n_flights: int,
+def season_window_doses(dose_by_season: Mapping[str, float], start: str, n_flights: int,
                         flights_per_season: int = DEFAULT_FLIGHTS_PER_SEASON) -> np.ndarray:
     """Per-flight doses of the season window starting in ``start``.
 
     Parameters
     ----------
-    dose_by_season_mg : mapping
-        Return-flight dose per season (SEASONS keys) [mg at the edges; any unit works].
+    dose_by_season : mapping
+        Return-flight dose per season (SEASONS keys) [kg in core; any unit works].
     start : str
         First season of the window.
     n_flights, flights_per_season : int
@@ -217,7 +217,7 @@ def season_window_doses(dose_by_season_mg: Mapping[str, float], start: str, n_fl
     """
     i0 = season_index(start)
     fps = int(check_range('flights_per_season', flights_per_season, 1, 1e7))
-    order = np.array([dose_by_season_mg[s] for s in SEASONS], float)
+    order = np.array([dose_by_season[s] for s in SEASONS], float)
     return order[window_season(i0, np.arange(n_flights), fps)]
 
 
@@ -319,44 +319,63 @@ class SeasonWindowDoses:
             yield self.dose_kg(n)
 
 
-def season_doses_mg(engine, environments: EnvironmentSet, airport: str,
+def season_doses_kg(engine, environments: EnvironmentSet, airport: str,
                     profile: FlightProfile, flow: MassFlowModel | None = None,
                     period_s: float = 1.0) -> dict[str, float]:
-    """Return-flight dose [mg] at ``airport`` for each season."""
+    """Return-flight dose [kg] at ``airport`` for each season (SEASONS keys)."""
     env = environments[airport]
-    return {s: flight_dose(engine, env, s, profile, flow=flow, period_s=period_s).dose_mg
+    return {s: flight_dose(engine, env, s, profile, flow=flow, period_s=period_s).dose_kg
             for s in SEASONS}
 
 
 @dataclass(frozen=True)
 class AnnualisedResult:
-    """Four season windows run together and their geometric-mean aggregates."""
+    """Four season windows run together and their geometric-mean aggregates.
 
-    dose_by_season_mg: dict[str, float]
+    Masses and doses in kg; the ``*_mg`` properties are the edges' milligram views.
+    """
+
+    dose_by_season_kg: dict[str, float]
     n_flights: int
     window_milestones: dict[str, dict[str, int]]  # season -> {'N25': ...}
     milestones: dict[str, float]  # annualised (geometric mean), 'N25'...
     d_overall: np.ndarray  # (4, N) per window, SEASONS order
-    mean_deposit_mg: np.ndarray  # (4, N, 4) per window, per stage, mg per blade
+    mean_deposit_kg: np.ndarray  # (4, N, 4) per window, per stage, kg per blade
     annual_d_overall: np.ndarray  # (N,) geometric mean of the curves
-    annual_deposit_mg: np.ndarray  # (N, 4)
+    annual_deposit_kg: np.ndarray  # (N, 4)
     delta_eta: np.ndarray  # (4, N)
 
+    @property
+    def dose_by_season_mg(self) -> dict[str, float]:
+        """Return-flight dose per season [mg]."""
+        return {k: v * MG_PER_KG for k, v in self.dose_by_season_kg.items()}
 
-def annualised(chain: ChainModel, dose_by_season_mg: Mapping[str, float],
+    @property
+    def mean_deposit_mg(self) -> np.ndarray:
+        """(4, N, 4) mean deposit per blade [mg]."""
+        return self.mean_deposit_kg * MG_PER_KG
+
+    @property
+    def annual_deposit_mg(self) -> np.ndarray:
+        """(N, 4) annualised deposit per blade [mg]."""
+        return self.annual_deposit_kg * MG_PER_KG
+
+
+def annualised(chain: ChainModel, dose_by_season_kg: Mapping[str, float],
                flights_per_season: int = DEFAULT_FLIGHTS_PER_SEASON,
                n_flights: int | None = None, max_flights: int = 200_000) -> AnnualisedResult:
     """Run the four season windows (one vectorised pass) and aggregate them.
 
-    Without ``n_flights`` the horizon starts at one year and doubles until every
-    window reaches N90 (or ``max_flights``).
+    ``dose_by_season_kg``: return-flight dose per season [kg]. Without ``n_flights`` the
+    horizon starts at one year and doubles until every window reaches N90 (or
+    ``max_flights``).
     """
     for s in SEASONS:
-        check_range(f'dose_by_season_mg[{s}]', dose_by_season_mg.get(s, math.nan), 0.0)
+        check_range(f'dose_by_season_kg[{s}]', dose_by_season_kg.get(s, math.nan), 0.0)
     n = n_flights or 4 * flights_per_season
     while True:
-        doses = np.stack([season_window_doses(dose_by_season_mg, s, n, flights_per_season)
-                          for s in SEASONS]) / MG_PER_KG
+        doses = np.stack([season_window_doses(dose_by_season_kg, s, n, flights_per_season)
+                          for s in SEASONS])
         run = chain.run(doses)
         ms = milestones(run['d_overall'])
         if n_flights is not None or np.all(ms > 0) or n >= max_flights:
@@ -364,7 +383,7 @@ def annualised(chain: ChainModel, dose_by_season_mg: Mapping[str, float],
         n = min(2 * n, max_flights)
     k = chain.constants
     mean_dep = ((k.stator_count * run['stator_kg'] + k.rotor_count * run['rotor_kg'])
-                / (k.stator_count + k.rotor_count) * MG_PER_KG)
+                / (k.stator_count + k.rotor_count))
     names = [f'N{lv}' for lv in MILESTONE_LEVELS]
     window = {s: {nm: int(v) for nm, v in zip(names, ms[i])} for i, s in enumerate(SEASONS)}
     annual = {}
@@ -372,7 +391,7 @@ def annualised(chain: ChainModel, dose_by_season_mg: Mapping[str, float],
         vals = ms[:, j]
         annual[nm] = float(geometric_mean(vals.astype(float))) if np.all(vals > 0) else math.nan
     return AnnualisedResult(
-        dict(dose_by_season_mg), n, window, annual, run['d_overall'], mean_dep,
+        dict(dose_by_season_kg), n, window, annual, run['d_overall'], mean_dep,
         geometric_mean(np.maximum(run['d_overall'], 0.0)), geometric_mean(mean_dep),
         run['delta_eta'])
 
@@ -446,13 +465,3 @@ def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_kg: float,
             return float(k)
     return math.inf
 
-
-def validate_dose_sequence(doses_mg: Sequence[float]) -> np.ndarray:
-    """Doses as an array, each finite and >= 0, else :class:`HpcFoulError` naming the row."""
-    arr = np.asarray(doses_mg, dtype=float)
-    bad = ~np.isfinite(arr) | (arr < 0)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise HpcFoulError(f'dose_mg: row {i + 1} = {float(arr[i])!r} is outside the valid range '
-                           '[0, inf) (finite)')
-    return arr
