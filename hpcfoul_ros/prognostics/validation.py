@@ -12,6 +12,7 @@ engine flying on at the current season's nominal dose times its multiplier.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -21,11 +22,11 @@ from ..core.chain.environment import SEASONS
 from ..core.chain.kernel import ChainKernel
 from ..core.units import MG_PER_KG
 from .engine_model import HpcFoulingPrognosticsModel
-from .estimator import EngineEstimator
+from .estimator import DEFAULT_PRIOR_LOG_SD, EngineEstimator
 from .forecast import DEFAULT_DOSE_SCATTER_SD, forecast_cycles, quantiles
 from .synthetic import annual_mix_doses_mg, synthetic_engine
 
-__all__ = ['EngineOutcome', 'validate']
+__all__ = ['EngineOutcome', 'P50Bound', 'p50_bound', 'validate']
 
 
 @dataclass(frozen=True)
@@ -90,4 +91,138 @@ def validate(dose_by_season_mg: Mapping[str, float], *, n_engines: int = 100,
                                  float(truth), p05, p50, p95))
         if progress is not None:
             progress(out[-1])
+    return out
+
+
+# -- the Cramer-Rao bound of the cycles P50 target ---------------------------------------
+@dataclass(frozen=True)
+class P50Bound:
+    """What any estimator can know about one synthetic engine (:func:`p50_bound`).
+
+    ``log_sd_constant``: the Cramer-Rao lower bound on the sd of an unbiased estimate
+    of the constant log multiplier (the truth's model: no walk, no prior) [-].
+    ``log_sd_walk``: the Bayesian (Van Trees) bound on the sd of the final
+    ``log_exposure`` under the filters' own model (prior sd and per-flight random
+    walk) [-]. ``truth_cycles``: flights to the threshold of the noise-free engine,
+    continuous (linear between flights) [-]; ``dcycles_dlog``: its derivative in
+    log m [flights]. ``p_within_*``: probability that an efficient (Gaussian,
+    bound-variance) estimate of log m gives flights within ``tolerance`` of the
+    truth's (linearised) [-].
+    """
+
+    multiplier: float
+    log_sd_constant: float
+    log_sd_walk: float
+    truth_cycles: float
+    dcycles_dlog: float
+    p_within_constant: float
+    p_within_walk: float
+
+
+def _fly(kernel: ChainKernel, dose_kg: np.ndarray, washes: Mapping[int, float],
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fly each row's doses (R, N) from clean: delta_eta after each flight (R, N), masses."""
+    rows, n_flights = dose_kg.shape
+    s, r = kernel.clean_state(rows)
+    de = np.empty((rows, n_flights))
+    for n in range(n_flights):
+        kernel.step(s, r, np.ascontiguousarray(dose_kg[:, n]))
+        if n + 1 in washes:
+            kernel.wash(s, r, washes[n + 1])
+        kernel.delta_eta(s, r, de[:, n])
+    return de, s, r
+
+
+def _cycles_continuous(kernel: ChainKernel, s: np.ndarray, r: np.ndarray,
+                       dose_kg: np.ndarray, thr: float, max_flights: int) -> np.ndarray:
+    """Flights to ``-delta_eta >= thr`` per row, linear between flights (0 if already)."""
+    s, r = s.copy(), r.copy()
+    loss = -kernel.delta_eta(s, r)
+    out = np.where(loss >= thr, 0.0, np.inf)
+    for k in range(1, max_flights + 1):
+        live = np.isinf(out)
+        if not live.any():
+            break
+        kernel.step(s, r, dose_kg)
+        new = -kernel.delta_eta(s, r)
+        hit = live & (new >= thr)
+        out[hit] = k - 1 + (thr - loss[hit]) / (new[hit] - loss[hit])
+        loss = new
+    return out
+
+
+def p50_bound(dose_by_season_mg: Mapping[str, float], multipliers: np.ndarray, *,
+              n_flights: int = 400, noise_sd: float = 1e-3, wash_cycle: int | None = None,
+              wash_recovery: float = 0.8, flights_per_year: int = 400,
+              tolerance: float = 0.10, model: HpcFoulingPrognosticsModel | None = None,
+              prior_log_sd: float = DEFAULT_PRIOR_LOG_SD, step: float = 1e-3,
+              walk: bool = True, max_flights: int = 100_000) -> list[P50Bound]:
+    """Best-case accuracy of ``cycles_to_threshold`` P50 for the engines of :func:`validate`.
+
+    Engine ``e`` has multiplier ``multipliers[e]`` and starts in season ``e % 4``, flies
+    the same doses and washes as in :func:`validate`, and is measured after every
+    flight with sd ``noise_sd``. Sensitivities come from central finite differences
+    (``step`` in log m) through the core kernel along the noise-free truth: s_n =
+    d delta_eta_n / d log m for the whole history (constant multiplier; Fisher
+    information sum_n s_n**2 / sigma**2), and G[n, k] = d delta_eta_n / d log m_k of
+    every measurement to the log multiplier of every single flight (walk bound: the
+    last diagonal element of (G^T G / sigma**2 + prior precision)^-1, the prior
+    being the filters' path model: ``prior_log_sd`` at flight 1, the model's
+    ``log_exposure`` process noise per flight after). Either sd times ``dcycles_dlog``
+    is the sd of the flights forecast from an efficient estimate. ``walk=False`` skips
+    the walk bound (N+1 kernel histories per engine; its fields are then NaN).
+
+    Notes
+    -----
+    The probability is for an efficient estimator, Gaussian with the bound's variance
+    (what the UKF aims at, and the large-sample limit of any estimator); it is
+    linearised in log m and ignores the forecast's rounding to whole flights. The
+    forecast's dose scatter and future walk only add spread, so the figures are
+    optimistic for the filters' P50. Eqs. (stator), (clip), (rotor), (throughdose)
+    and (fprogress)-(etaHPC) through :class:`ChainKernel`, as everywhere.
+    """
+    from scipy.stats import norm
+
+    model = model or HpcFoulingPrognosticsModel(measurement_noise={'delta_eta': noise_sd})
+    kernel = ChainKernel(model.kernel.chain.engine)
+    thr = float(model['wash_threshold_delta_eta'])
+    q = float(model['process_noise']['log_exposure']) ** 2
+    washes = {wash_cycle: wash_recovery} if wash_cycle else {}
+    fps = max(1, flights_per_year // 4)
+    n = int(n_flights)
+    mult = np.asarray(multipliers, float)
+    starts = [SEASONS[e % 4] for e in range(mult.size)]
+    doses = mult[:, None] * np.array([annual_mix_doses_mg(dose_by_season_mg, n, st,
+                                                          flights_per_year)
+                                      for st in starts]) / MG_PER_KG
+    future = mult * np.array([dose_by_season_mg[SEASONS[(SEASONS.index(st) + n // fps) % 4]]
+                              for st in starts]) / MG_PER_KG
+    # Whole history at log m and log m +- step: the constant-multiplier sensitivity and
+    # the truth's flights to the threshold with their slope.
+    factor = np.repeat(np.exp([[0.0, step, -step]]), mult.size, axis=0).ravel()
+    de3, s3, r3 = _fly(kernel, np.repeat(doses, 3, axis=0) * factor[:, None], washes)
+    cyc = _cycles_continuous(kernel, s3, r3, np.repeat(future, 3) * factor, thr,
+                             max_flights).reshape(-1, 3)
+    sens = ((de3[1::3] - de3[2::3]) / (2 * step))  # (E, N)
+    # Prior precision of the filters' path phi_1..phi_N (phi_k: log m of flight k):
+    # phi_1 ~ N(0, prior_log_sd^2), phi_{k+1} - phi_k ~ N(0, q).
+    eye = np.eye(n)
+    diff = eye - np.eye(n, k=-1)
+    prec = diff.T @ np.diag([prior_log_sd ** -2] + [1.0 / q] * (n - 1)) @ diff
+    pert = np.vstack([np.exp(step * eye), np.exp(-step * eye)])
+    out = []
+    for e in range(mult.size):
+        sd_const = noise_sd / math.sqrt(float(sens[e] @ sens[e]))
+        sd_walk = math.nan
+        if walk:
+            de = _fly(kernel, doses[e] * pert, washes)[0]
+            g = (de[:n] - de[n:]).T / (2 * step)  # G[n, k]
+            info = prec + g.T @ g / noise_sd ** 2
+            sd_walk = math.sqrt(float(np.linalg.inv(info)[-1, -1]) + q)
+        truth, plus, minus = cyc[e]
+        slope = float(plus - minus) / (2 * step) if truth > 0 else 0.0
+        p = [float(2 * norm.cdf(tolerance * truth / (abs(slope) * sd)) - 1)
+             if truth > 0 and slope != 0 else 1.0 for sd in (sd_const, sd_walk)]
+        p[1] = p[1] if walk else math.nan
+        out.append(P50Bound(float(mult[e]), sd_const, sd_walk, float(truth), slope, *p))
     return out

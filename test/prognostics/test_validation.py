@@ -10,11 +10,13 @@ noise-free hidden engine's. The full study runs with HPCFOUL_STRESS=1 (about
 half an hour); ``make test`` runs 12 engines of each filter at the same
 settings with the targets' binomial 99 % lower bounds for 12 engines.
 
-The +-10 % P50 target is printed, not asserted: it is not met by honest
-statistics (measured 20-47 % of the not-yet-due engines, docs/prognostics.md) -
-with sigma = 1e-3 the multiplier's posterior sd after 400 flights is 5-8 %, and
-near the threshold (77 % of the asymptotic loss, where the curve flattens)
-flights-to-threshold move by 1.5-3x the relative multiplier error.
+The +-10 % P50 target is printed, not asserted: no estimator can meet it, and
+that is checked here, not claimed. ``p50_bound`` computes from the model the
+Cramer-Rao bound on the sd of log m for each engine (Fisher information of the
+400 measurements at sigma 1e-3) and propagates it through d(flights to
+threshold)/d(log m) of the noise-free truth; the expected number of engines an
+efficient estimator puts within +-10 % is asserted to be below the 90 % a target
+would need. The forecast's calibration (truth inside P5-P95) is asserted instead.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ import os
 import numpy as np
 import pytest
 
-from hpcfoul_ros.prognostics.validation import validate
+from hpcfoul_ros.prognostics.engine_model import HpcFoulingPrognosticsModel
+from hpcfoul_ros.prognostics.validation import p50_bound, validate
 
 STRESS = os.environ.get('HPCFOUL_STRESS') == '1'
 # DESIGN.md s.4: the RAK dose set that reproduces the paper's milestones [mg].
@@ -46,6 +49,16 @@ def _figures(res):
     return within, covered, p50_ok, len(due), zero_ok
 
 
+def _in_band(res):
+    return sum(o.cycles_p05 <= o.truth_cycles <= o.cycles_p95 for o in res)
+
+
+def _bound_figures(bounds):
+    due = [b for b in bounds if b.truth_cycles > 0]
+    return (len(due), sum(b.p_within_constant for b in due),
+            sum(b.p_within_walk for b in due), np.median([b.log_sd_constant for b in bounds]))
+
+
 @pytest.mark.skipif(not STRESS, reason='full 100-engine study: make stress (HPCFOUL_STRESS=1)')
 @pytest.mark.timeout(7200)  # 100 engines x 400 flights: 10-20 min per case on 2 cores
 @pytest.mark.parametrize('kind', ['ukf', 'pf'])
@@ -55,7 +68,11 @@ def test_issue_targets_100_engines(kind, wash):
     within, covered, p50_ok, n_due, zero_ok = _figures(res)
     print(f'\n{kind} wash={wash}: multiplier within 15 %: {within}/100; 90 % interval '
           f'covers: {covered}/100; P50 within 10 %: {p50_ok}/{n_due} (not yet due), '
-          f'P50 = 0 when due: {zero_ok}/{100 - n_due}')
+          f'P50 = 0 when due: {zero_ok}/{100 - n_due}; truth in P5-P95: {_in_band(res)}/100')
+    n_b, e_const, e_walk, sd_med = _bound_figures(p50_bound(
+        RAK, [o.multiplier for o in res], wash_cycle=200 if wash else None, wash_recovery=0.8))
+    print(f'Cramer-Rao bound, same engines: median sd of log m {sd_med:.4f}; expected P50 '
+          f'within 10 %: {e_const:.1f}/{n_b} (constant m), {e_walk:.1f}/{n_b} (filters\' walk)')
     assert within >= 90  # issue 11 item 6
     assert 80 <= covered <= 97  # issue 11 item 6
 
@@ -66,7 +83,9 @@ def test_bounded_study(kind):
     # 90 % interval covering the truth in 8-12 of 12 is likewise the 99 % region for
     # p = 0.9 (p = 0.8-0.97 as the issue allows widens it no further).
     res = _study(kind, 12, wash=(kind == 'pf'))
-    within, covered, *_ = _figures(res)
+    within, covered, p50_ok, n_due, _ = _figures(res)
+    print(f'\n{kind} wash={kind == "pf"}, 12 engines: within 15 %: {within}; 90 % covers: '
+          f'{covered}; P50 within 10 %: {p50_ok}/{n_due}; truth in P5-P95: {_in_band(res)}')
     assert within >= 8
     assert covered >= 8
     # Calibrated, not just wide: the mean relative half-width of the 90 % interval is
@@ -74,6 +93,49 @@ def test_bounded_study(kind):
     half = np.mean([(o.multiplier_p95 - o.multiplier_p05) / 2 / o.multiplier_mean
                     for o in res])
     assert half < 0.15
+    # The forecast is calibrated: the noise-free truth's flights to the threshold lie in
+    # the forecast's P5-P95 for >= 8 of 12 engines (the same binomial 99 % bound for
+    # p = 0.9; the forecast's dose scatter and walk, absent from the truth, only widen
+    # the band, so no upper bound is implied).
+    assert _in_band(res) >= 8
+
+
+# The population of issue 11 item 6: multipliers uniform in [0.5, 2], start seasons
+# cycling, 400 flights of the RAK mix (DESIGN.md s.4), sigma 1e-3.
+def _population(n):
+    return np.random.default_rng(11).uniform(0.5, 2.0, n)
+
+
+@pytest.mark.parametrize('wash', [False, True])
+def test_p50_target_beyond_cramer_rao(wash):
+    bounds = p50_bound(RAK, _population(100), wash_cycle=200 if wash else None,
+                       wash_recovery=0.8, walk=False)
+    n_due, expected, _, sd_med = _bound_figures(bounds)
+    print(f'\nwash={wash}: median Cramer-Rao sd of log m {sd_med:.4f}; an efficient '
+          f'estimator puts the P50 within 10 % for {expected:.1f} of {n_due} not-yet-due '
+          'engines on average')
+    # issue 11 item 6 asks every engine's P50 within +-10 %; read as a count like its
+    # multiplier target (90 of 100), it would need 90 % of the not-yet-due engines.
+    assert n_due >= 30  # enough engines to speak of a share
+    assert expected < 0.9 * n_due
+
+
+def test_cramer_rao_bound_is_consistent():
+    m = _population(4)
+    base = p50_bound(RAK, m, walk=False)
+    # Finite differences converged: a 10x larger step gives the same sd and slope.
+    coarse = p50_bound(RAK, m, walk=False, step=1e-2)
+    for a, b in zip(base, coarse, strict=True):
+        assert b.log_sd_constant == pytest.approx(a.log_sd_constant, rel=1e-2)
+        assert b.dcycles_dlog == pytest.approx(a.dcycles_dlog, rel=2e-2, abs=1e-9)
+    # The walk bound (per-flight sensitivities) reduces to the constant-multiplier bound
+    # (whole-history sensitivity) when the walk vanishes and the prior is flat.
+    flat = HpcFoulingPrognosticsModel(process_noise={
+        **dict.fromkeys(HpcFoulingPrognosticsModel.states, 0.0), 'log_exposure': 1e-6})
+    for a, b in zip(base, p50_bound(RAK, m, model=flat, prior_log_sd=5.0), strict=True):
+        assert b.log_sd_walk == pytest.approx(a.log_sd_constant, rel=1e-3)
+    # More exposure, sooner at the threshold.
+    assert all(b.dcycles_dlog < 0 for b in base if b.truth_cycles > 0)
 
 
 @pytest.mark.skipif(not STRESS, reason='ProgPy metrics of the forecast: make stress')
