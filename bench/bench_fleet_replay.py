@@ -97,17 +97,14 @@ def sequential(jobs: list[Any]) -> tuple[float, int]:
 
 
 def dask_run(jobs: list[Any], workers: int, work: Path, bags_per_task: int) -> dict[str, Any]:
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
-    from hpcfoul_ros.fleet.runner import LOOPBACK, run_fleet
+    from hpcfoul_ros.fleet.runner import local_cluster, run_fleet
     from hpcfoul_ros.fleet.task import warm_up
 
     out = work / f'out_{workers}w'
     shutil.rmtree(out, ignore_errors=True)
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
-                      scheduler_port=0, dashboard_address=f'{LOOPBACK}:0',
-                      silence_logs=40) as cluster, \
-            Client(cluster) as client:
+    with local_cluster(workers, 1) as cluster, Client(cluster) as client:  # fleet-replay's
         client.run(warm_up, {})  # model configuration and imports before the clock
         warm = work / f'warm_{workers}w'  # the client's imports (pyarrow, tqdm ...) too
         shutil.rmtree(warm, ignore_errors=True)

@@ -102,13 +102,17 @@ def cmd_fleet_status(args: argparse.Namespace) -> dict[str, Any]:
         r['rank'] = rank
     if not args.json:
         print(f'{"rank":>4}  {"engine":<20} {"aircraft":<10} {"cycles":>7} {"eta_HPC":>8} '
-              f'{"delta_eta":>10} {"to wash":>8} {"P5":>7} {"P95":>7}  bags ok/failed')
+              f'{"delta_eta":>10} {"to wash":>8} {"P5":>7} {"P50":>7} {"P95":>7} '
+              f'{"mult":>6} {"at":>7}  bags ok/failed')
         for r in rows:
             print(f'{r["rank"]:>4}  {r["serial"]!r:<20} {r["aircraft"] or "-":<10} '
                   f'{r["cycles"]:>7} {_fmt(r["eta_hpc"], ".5f"):>8} '
                   f'{_fmt(r["delta_eta"], ".6f"):>10} {_fmt(r["flights_to_wash"], ".0f"):>8} '
                   f'{_fmt(r["flights_to_wash_p5"], ".0f"):>7} '
-                  f'{_fmt(r["flights_to_wash_p95"], ".0f"):>7}  '
+                  f'{_fmt(r["flights_to_wash_p50"], ".0f"):>7} '
+                  f'{_fmt(r["flights_to_wash_p95"], ".0f"):>7} '
+                  f'{_fmt(r["exposure_multiplier"], ".3f"):>6} '
+                  f'{"-" if r["prognosis_cycle"] is None else r["prognosis_cycle"]:>7}  '
                   f'{r["bags_done"]}/{r["bags_failed"]}')
     return {'db': str(args.db), 'engines': rows}
 
@@ -142,7 +146,8 @@ def cmd_fleet_wash(args: argparse.Namespace) -> dict[str, Any]:
         summary = {'cycles': tracker.model.state.cycles, 'eta_hpc': res.eta_hpc,
                    'delta_eta': res.delta_eta, 'd_overall': res.d_overall,
                    'flights_to_wash': None if math.isnan(ftw) else ftw}
-        reg.set_state(args.serial, tracker.to_dict(), summary)
+        # the wash makes a stored prognosis wrong: cleared with it (estimate again)
+        reg.set_state(args.serial, tracker.to_dict(), summary, keep_prognosis=False)
     out = {'serial': args.serial, 'removed_mg': removed * MG_PER_KG, **summary}
     if not args.json:
         print(f'{args.serial!r}: washed at cycle {summary["cycles"]}, eta_HPC '

@@ -106,15 +106,66 @@ def _future_dose_mg(args: argparse.Namespace, ctx: Any, doses: np.ndarray) -> tu
     return float(doses[-1]), 'last flight of the doses file'
 
 
+def _from_registry(args: argparse.Namespace, recovery: float,
+                   ) -> tuple[np.ndarray | None, dict[int, float] | None]:
+    """The engine ``--serial``'s doses and washes from the fleet registry ``--db``.
+
+    Doses: the registry's flight history (cycles 1..N) unless ``--doses`` is given, which
+    must then hold the engine's N flights; washes: the registry's unless ``--washes``.
+    """
+    from .cli import read_dose_csv
+    from .fleet.registry import Registry
+
+    if not (args.db and args.serial is not None):
+        raise HpcFoulError('--db/--serial: give both (the fleet registry and the engine whose '
+                           'estimate it stores)')
+    with Registry(args.db, readonly=True) as reg:
+        row = reg.engine(args.serial)
+        if row is None:
+            raise HpcFoulError(f'--serial {args.serial!r}: no such engine in the fleet registry '
+                               f'{args.db} (engines are registered by fleet-replay)')
+        flights = reg.flights(args.serial) if args.doses is None else []
+        stored_washes = reg.washes(args.serial)
+    n = int(row['cycles'])
+    if args.doses is None:
+        if [f['cycle'] for f in flights] != list(range(1, n + 1)) or n == 0:
+            raise HpcFoulError(f'--db {args.db}: engine {args.serial!r} has no complete flight '
+                               f'history (cycles 1..{n}); give its doses with --doses')
+        doses = np.array([f['dose_mg'] for f in flights], float)
+    else:
+        doses = read_dose_csv(args.doses)
+        if doses.size != n:
+            raise HpcFoulError(f'--doses {args.doses}: {doses.size} flights, but engine '
+                               f'{args.serial!r} is at cycle {n} in {args.db} (the stored '
+                               'estimate must be of the engine now; leave --doses out to use '
+                               "the registry's flight history)")
+    washes = None
+    if not args.washes:
+        washes = {}
+        for w in stored_washes:  # a wash before the first flight removes nothing
+            if w['cycle'] >= 1:
+                f = recovery if w['recovery_fraction'] is None else w['recovery_fraction']
+                kept = (1.0 - washes.get(w['cycle'], 0.0)) * (1.0 - f)
+                washes[w['cycle']] = 1.0 - kept
+    return doses, washes
+
+
 def cmd_estimate(args: argparse.Namespace) -> dict[str, Any]:
     from .cli import Context, read_dose_csv
     from .prognostics.engine_model import HpcFoulingPrognosticsModel, KernelAdapter
     from .prognostics.history import estimate_history
 
-    doses = read_dose_csv(args.doses)
-    meas = read_measurements(args.measurements, doses.size)
     recovery = check_range('--wash-recovery', args.wash_recovery, 0.0, 1.0)
-    washes = read_washes(args.washes, doses.size, recovery) if args.washes else {}
+    registry = args.db is not None or args.serial is not None
+    doses, washes = _from_registry(args, recovery) if registry else (None, None)
+    if doses is None:
+        if args.doses is None:
+            raise HpcFoulError('--doses: required (or --db and --serial: the registry\'s '
+                               'flight history)')
+        doses = read_dose_csv(args.doses)
+    meas = read_measurements(args.measurements, doses.size)
+    if washes is None:
+        washes = read_washes(args.washes, doses.size, recovery) if args.washes else {}
     ctx = Context(args)
     future, source = _future_dose_mg(args, ctx, doses)
     sigma = check_range('--sigma', args.sigma, 0.0, 1.0, low_inclusive=False)
@@ -131,6 +182,12 @@ def cmd_estimate(args: argparse.Namespace) -> dict[str, Any]:
     if args.plot:
         from .prognostics.plots import plot_estimate
         plot_estimate(res, meas, washes, args.plot)
+    out['registry'] = None
+    if registry:
+        from .fleet.registry import Registry
+        with Registry(args.db) as reg:
+            reg.set_prognosis(args.serial, out, source='estimate', cycle=int(doses.size))
+        out['registry'] = {'db': str(args.db), 'serial': args.serial, 'cycle': int(doses.size)}
     if not args.json:
         m = out['exposure_multiplier']
         c = out['cycles_to_threshold']
@@ -143,6 +200,8 @@ def cmd_estimate(args: argparse.Namespace) -> dict[str, Any]:
               f'flight: P5 {c["p05"]:.0f}, P50 {c["p50"]:.0f}, P95 {c["p95"]:.0f}')
         if args.plot:
             print(f'  plot: {args.plot}')
+        if registry:
+            print(f'  stored for engine {args.serial!r} (cycle {doses.size}) in {args.db}')
     return out
 
 
@@ -156,7 +215,8 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser('estimate', parents=[common],
                        help='fuse measured delta_eta with the model: exposure, forecast')
     p.set_defaults(func=cmd_estimate)
-    p.add_argument('--doses', required=True, help='nominal doses CSV (dose_mg per flight)')
+    p.add_argument('--doses', help='nominal doses CSV (dose_mg per flight); with --db: '
+                                    "default the engine's registry flight history")
     p.add_argument('--measurements', required=True,
                    help='CSV cycle,delta_eta[,sigma]: measured after that cycle')
     p.add_argument('--washes', help='CSV cycle[,recovery_fraction]: wash after that cycle')
@@ -176,6 +236,9 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
                    help='flight-to-flight lognormal dose factor sd of log (default 0.5)')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--plot', help='write a PNG: measurements, prior, posterior, forecast')
+    p.add_argument('--db', help='fleet registry: store the estimate for --serial (fleet-status '
+                                'shows its P5/P50/P95)')
+    p.add_argument('--serial', help='engine serial in --db (verbatim; must be registered)')
     p = sub.add_parser('wash-plan', parents=[common],
                        help='wash interval minimising cost per flight for an airport')
     p.set_defaults(func=cmd_wash_plan)

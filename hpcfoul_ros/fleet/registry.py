@@ -3,8 +3,11 @@
 Tables (all keyed by the serial as text, bound as a parameter -- never part of SQL):
 
 * ``engines``: the current state of each engine (the tracker state and ``replay``
-  record as JSON, the summary columns, flights to wash and, when the prognostics
-  estimate fills them, its P5/P95), and the aircraft it is on now;
+  record as JSON, the summary columns, flights to wash), the aircraft it is on now and,
+  when there is one, the prognostics estimate (:meth:`Registry.set_prognosis`):
+  ``cycles_to_threshold`` P5/P50/P95 as ``flights_to_wash_p5/_p50/_p95``, the exposure
+  multiplier (mean, sd), the cycle it was made at, its source and, from a state file
+  of the node's live fusion, the estimate itself (``prognostics_json``);
 * ``flights``: one row per flight cycle, primary key (serial, cycle), so a flight
   can never be counted twice;
 * ``bags``: each replayed bag of an engine (``done`` or ``failed`` with the error);
@@ -17,6 +20,10 @@ see the last committed batch. Each batch of an engine's bags (one Dask task) is
 recorded in one transaction (:meth:`Registry.record_batch`): the flights, the new state
 and the bags' ``done`` marks together, so a kill -9 leaves either all of it or none.
 ``synchronous=FULL``: a committed batch survives a crash of the machine too.
+
+Schema version 2 adds the prognosis columns; a version 1 registry is migrated in place
+(``ALTER TABLE ... ADD COLUMN``, one transaction) when opened for writing and read as it
+is (the new columns read as NULL) when opened read-only.
 """
 
 from __future__ import annotations
@@ -32,9 +39,18 @@ from typing import Any
 
 from ..core.errors import HpcFoulError
 
-__all__ = ['SCHEMA_VERSION', 'STATUS_COLUMNS', 'Registry']
+__all__ = ['PROGNOSIS_COLUMNS', 'READABLE_VERSIONS', 'SCHEMA_VERSION', 'STATUS_COLUMNS',
+           'Registry']
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: Versions this code opens (older ones are migrated when opened for writing).
+READABLE_VERSIONS = ('1', '2')
+
+#: Columns of ``engines`` added by schema version 2 (the prognostics estimate).
+PROGNOSIS_COLUMNS = (('flights_to_wash_p50', 'REAL'), ('exposure_multiplier', 'REAL'),
+                     ('exposure_multiplier_sd', 'REAL'), ('prognosis_cycle', 'INTEGER'),
+                     ('prognosis_source', 'TEXT'), ('prognosis_unix_ns', 'INTEGER'),
+                     ('prognostics_json', 'TEXT'))
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -51,7 +67,14 @@ CREATE TABLE IF NOT EXISTS engines (
     flights_to_wash_p5 REAL,
     flights_to_wash_p95 REAL,
     last_touchdown_ns INTEGER,
-    updated_unix_ns INTEGER NOT NULL
+    updated_unix_ns INTEGER NOT NULL,
+    flights_to_wash_p50 REAL,
+    exposure_multiplier REAL,
+    exposure_multiplier_sd REAL,
+    prognosis_cycle INTEGER,
+    prognosis_source TEXT,
+    prognosis_unix_ns INTEGER,
+    prognostics_json TEXT
 );
 CREATE TABLE IF NOT EXISTS flights (
     serial TEXT NOT NULL REFERENCES engines(serial),
@@ -101,8 +124,13 @@ CREATE TABLE IF NOT EXISTS installs (
 
 #: ``fleet-status`` columns, in order.
 STATUS_COLUMNS = ('serial', 'aircraft', 'cycles', 'eta_hpc', 'delta_eta', 'flights_to_wash',
-                  'flights_to_wash_p5', 'flights_to_wash_p95', 'last_touchdown_ns',
-                  'bags_done', 'bags_failed', 'last_error')
+                  'flights_to_wash_p5', 'flights_to_wash_p50', 'flights_to_wash_p95',
+                  'exposure_multiplier', 'exposure_multiplier_sd', 'prognosis_cycle',
+                  'prognosis_source', 'last_touchdown_ns', 'bags_done', 'bags_failed',
+                  'last_error')
+_STATUS_NUMBERS = ('eta_hpc', 'delta_eta', 'flights_to_wash', 'flights_to_wash_p5',
+                   'flights_to_wash_p50', 'flights_to_wash_p95', 'exposure_multiplier',
+                   'exposure_multiplier_sd')
 
 
 def _num(value: Any) -> float | None:
@@ -141,16 +169,38 @@ class Registry:
                 self.conn.execute('PRAGMA journal_mode=WAL')
                 self.conn.execute('PRAGMA synchronous=FULL')
                 self.conn.execute('PRAGMA foreign_keys=ON')
-                self.conn.executescript(
-                    'BEGIN IMMEDIATE;' + _SCHEMA + 'INSERT OR IGNORE INTO meta VALUES '
-                    f"('schema_version', '{SCHEMA_VERSION}'); COMMIT;")
+                self._create_or_migrate()
             row = self.conn.execute("SELECT value FROM meta WHERE key='schema_version'"
                                     ).fetchone()
+            self._engine_columns = {r[1] for r in self.conn.execute(
+                'PRAGMA table_info(engines)')}
         except sqlite3.DatabaseError as err:
             raise HpcFoulError(f'--db {self.path}: not a usable fleet registry ({err})') from err
-        if row is None or row[0] != str(SCHEMA_VERSION):
-            raise HpcFoulError(f'--db {self.path}: schema version {row and row[0]!r} is not the '
-                               f'supported {SCHEMA_VERSION}')
+        if row is None or row[0] not in READABLE_VERSIONS:
+            self.conn.close()
+            raise HpcFoulError(f'--db {self.path}: schema version {row and row[0]!r} is not one '
+                               f'of the supported {", ".join(READABLE_VERSIONS)}')
+
+    def _create_or_migrate(self) -> None:
+        """Create the schema, or bring a version 1 registry to version 2 (one transaction)."""
+        self.conn.executescript('BEGIN IMMEDIATE;' + _SCHEMA)
+        try:
+            row = self.conn.execute("SELECT value FROM meta WHERE key='schema_version'"
+                                    ).fetchone()
+            if row is None:
+                self.conn.execute("INSERT INTO meta VALUES ('schema_version', ?)",
+                                  (str(SCHEMA_VERSION),))
+            elif row[0] == '1':
+                have = {r[1] for r in self.conn.execute('PRAGMA table_info(engines)')}
+                for name, kind in PROGNOSIS_COLUMNS:
+                    if name not in have:
+                        self.conn.execute(f'ALTER TABLE engines ADD COLUMN {name} {kind}')
+                self.conn.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'",
+                                  (str(SCHEMA_VERSION),))
+        except BaseException:
+            self.conn.execute('ROLLBACK')
+            raise
+        self.conn.execute('COMMIT')
 
     # ------------------------------------------------------------ plumbing
     def close(self) -> None:
@@ -192,6 +242,8 @@ class Registry:
         out = dict(zip([d[0] for d in cur.description], row))
         out['state'] = json.loads(out.pop('state_json')) if out['state_json'] else None
         out['replay'] = json.loads(out.pop('replay_json')) if out['replay_json'] else None
+        prog = out.pop('prognostics_json', None)
+        out['prognostics'] = json.loads(prog) if prog else None
         return out
 
     def serials(self) -> list[str]:
@@ -243,10 +295,16 @@ class Registry:
                 for c, t, f, m in cur]
 
     def status(self) -> list[dict[str, Any]]:
-        """Every engine ranked by flights to wash (soonest first; unknown last)."""
-        sql = """
-        SELECT e.serial, e.aircraft, e.cycles, e.eta_hpc, e.delta_eta, e.flights_to_wash,
-               e.flights_to_wash_p5, e.flights_to_wash_p95, e.last_touchdown_ns,
+        """Every engine ranked by flights to wash (soonest first; unknown last).
+
+        With each engine its prognosis when there is one (``flights_to_wash_p5/_p50/_p95``,
+        ``exposure_multiplier``/``_sd``, ``prognosis_cycle``, ``prognosis_source``; None
+        otherwise) and ``prognosis_age_flights``: flights flown since it was made.
+        """
+        picked = ', '.join(f'e.{c}' if c in self._engine_columns else f'NULL AS {c}'
+                           for c in STATUS_COLUMNS[:-3])
+        sql = f"""
+        SELECT {picked},
                (SELECT COUNT(*) FROM bags b WHERE b.serial = e.serial AND b.status = 'done'),
                (SELECT COUNT(*) FROM bags b WHERE b.serial = e.serial AND b.status = 'failed'),
                (SELECT b.error FROM bags b WHERE b.serial = e.serial AND b.status = 'failed'
@@ -257,9 +315,10 @@ class Registry:
         with self.snapshot():
             rows = [dict(zip(STATUS_COLUMNS, r)) for r in self.conn.execute(sql)]
         for r in rows:
-            for k in ('eta_hpc', 'delta_eta', 'flights_to_wash', 'flights_to_wash_p5',
-                      'flights_to_wash_p95'):
+            for k in _STATUS_NUMBERS:
                 r[k] = _num(r[k])
+            pc = r['prognosis_cycle']
+            r['prognosis_age_flights'] = None if pc is None else int(r['cycles']) - int(pc)
         return rows
 
     # -------------------------------------------------------------- writes
@@ -352,17 +411,75 @@ class Registry:
             if state is not None and summary is not None:
                 self._write_state(conn, serial, state, replay, summary)
 
-    def set_state(self, serial: str, state: dict[str, Any], summary: dict[str, Any]) -> None:
-        """Replace the state of ``serial`` (e.g. after a wash), keeping its replay record."""
+    def set_state(self, serial: str, state: dict[str, Any], summary: dict[str, Any], *,
+                  prognosis: dict[str, Any] | None = None, keep_prognosis: bool = True,
+                  prognosis_source: str = 'estimate',
+                  prognostics: dict[str, Any] | None = None) -> None:
+        """Replace the state of ``serial`` (e.g. after a wash), keeping its replay record.
+
+        In the same transaction: the new ``prognosis`` (:meth:`set_prognosis`, made at
+        the new state's cycles) when given, else the stored one is kept
+        (``keep_prognosis``) or cleared (a wash makes an older estimate wrong).
+        """
         with self.transaction() as conn:
             self._ensure_engine(conn, serial)
             row = conn.execute('SELECT replay_json FROM engines WHERE serial = ?',
                                (serial,)).fetchone()
             replay = json.loads(row[0]) if row and row[0] else None
             self._write_state(conn, serial, state, replay, summary)
+            if prognosis is not None or not keep_prognosis:
+                self._set_prognosis(conn, serial, prognosis, prognosis_source, None,
+                                    prognostics)
 
-    def set_prognosis(self, serial: str, p5: float | None, p95: float | None) -> None:
-        """Store the prognostics estimate of flights to wash (P5, P95) of ``serial``."""
+    def set_prognosis(self, serial: str, prognosis: dict[str, Any] | None, *,
+                      source: str = 'estimate', cycle: int | None = None,
+                      prognostics: dict[str, Any] | None = None) -> None:
+        """Store (or, with ``prognosis`` None, clear) the prognostics estimate of ``serial``.
+
+        Parameters
+        ----------
+        serial : str
+            A registered engine; :class:`HpcFoulError` naming it if there is none.
+        prognosis : dict or None
+            ``cycles_to_threshold`` {``p05``, ``p50``, ``p95``} [flights] and optionally
+            ``exposure_multiplier`` {``mean``, ``sd``} [-] (the ``hpcfoul estimate`` keys).
+        source : str
+            Where it comes from (``estimate``, ``state file``, ``fleet-replay``).
+        cycle : int, optional
+            The engine cycle it was made at (default: the engine's cycles now); it must
+            not be after the engine's cycles.
+        prognostics : dict, optional
+            The live fusion's estimate itself (state file ``prognostics`` block).
+        """
         with self.transaction() as conn:
-            conn.execute('UPDATE engines SET flights_to_wash_p5 = ?, flights_to_wash_p95 = ? '
-                         'WHERE serial = ?', (p5, p95, serial))
+            self._set_prognosis(conn, serial, prognosis, source, cycle, prognostics)
+
+    def _set_prognosis(self, conn: sqlite3.Connection, serial: str,
+                       prognosis: dict[str, Any] | None, source: str, cycle: int | None,
+                       prognostics: dict[str, Any] | None) -> None:
+        row = conn.execute('SELECT cycles FROM engines WHERE serial = ?', (serial,)).fetchone()
+        if row is None:
+            raise HpcFoulError(f'--serial {serial!r}: no such engine in the fleet registry '
+                               f'{self.path} (engines are registered by fleet-replay)')
+        if prognosis is None:
+            conn.execute('UPDATE engines SET flights_to_wash_p5 = NULL, flights_to_wash_p50 = '
+                         'NULL, flights_to_wash_p95 = NULL, exposure_multiplier = NULL, '
+                         'exposure_multiplier_sd = NULL, prognosis_cycle = NULL, '
+                         'prognosis_source = NULL, prognosis_unix_ns = NULL, '
+                         'prognostics_json = NULL WHERE serial = ?', (serial,))
+            return
+        at = int(row[0]) if cycle is None else int(cycle)
+        if not 0 <= at <= int(row[0]):
+            raise HpcFoulError(f'prognosis cycle: {at} is outside the valid range [0, '
+                               f'{int(row[0])}] (the cycles of engine {serial!r})')
+        c = prognosis['cycles_to_threshold']
+        m = prognosis.get('exposure_multiplier') or {}
+        conn.execute(
+            'UPDATE engines SET flights_to_wash_p5 = ?, flights_to_wash_p50 = ?, '
+            'flights_to_wash_p95 = ?, exposure_multiplier = ?, exposure_multiplier_sd = ?, '
+            'prognosis_cycle = ?, prognosis_source = ?, prognosis_unix_ns = ?, '
+            'prognostics_json = ? WHERE serial = ?',
+            (_num(c['p05']), _num(c['p50']), _num(c['p95']), _num(m.get('mean')),
+             _num(m.get('sd')), at, source, time.time_ns(),
+             None if prognostics is None else json.dumps(prognostics, separators=(',', ':')),
+             serial))

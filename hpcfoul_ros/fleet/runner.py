@@ -35,7 +35,7 @@ from ..core.errors import HpcFoulError
 from .manifest import BagEntry, EngineJob
 from .registry import Registry
 
-__all__ = ['FleetRun', 'LOOPBACK', 'run_fleet', 'start_client']
+__all__ = ['FleetRun', 'LOOPBACK', 'NANNY_ENV_UNSET', 'local_cluster', 'run_fleet', 'start_client']
 
 #: A LocalCluster listens here only (DESIGN.md s.10; the machine's rule for test servers).
 LOOPBACK = '127.0.0.1'
@@ -61,27 +61,50 @@ class FleetRun:
     seconds: float = 0.0
 
 
+#: Dask's nanny sets ``MALLOC_TRIM_THRESHOLD_=65536`` in its workers' environment (its
+#: ``distributed.nanny.pre-spawn-environ``). Setting it fixes glibc's mmap threshold at
+#: 128 KiB, so every large numpy buffer of the replay is a fresh ``mmap`` and page faults
+#: again: measured ~10x the minor page faults and +20-25 % CPU per bag against the same
+#: task in a plain process (docs/performance.md). Our LocalCluster leaves glibc's
+#: default (dynamic) thresholds, as in a sequential ``hpcfoul replay``.
+NANNY_ENV_UNSET = ('MALLOC_TRIM_THRESHOLD_',)
+
+
+def local_cluster(workers: int, threads_per_worker: int,
+                  local_directory: str | os.PathLike[str] | None = None) -> Any:
+    """A LocalCluster of ``workers`` processes on :data:`LOOPBACK` (no trim override).
+
+    Every socket (scheduler, its HTTP endpoint, nannies, workers) listens on
+    :data:`LOOPBACK`, on a free port; workers keep their scratch files in
+    ``local_directory``; :data:`NANNY_ENV_UNSET` is not set in the workers.
+    """
+    import dask
+    from distributed import LocalCluster
+
+    unset = {f'distributed.nanny.pre-spawn-environ.{k}': None for k in NANNY_ENV_UNSET}
+    with dask.config.set(unset):
+        return LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker,
+                            processes=True, host=LOOPBACK, scheduler_port=0,
+                            dashboard_address=f'{LOOPBACK}:0', silence_logs=40,
+                            local_directory=None if local_directory is None
+                            else str(local_directory))
+
+
 def start_client(workers: int, threads_per_worker: int, scheduler: str | None,
                  local_directory: str | os.PathLike[str] | None = None) -> Any:
-    """A Dask client: an existing ``scheduler`` or a LocalCluster on the loopback.
+    """A Dask client: an existing ``scheduler`` or a :func:`local_cluster` on the loopback.
 
-    Every socket of the LocalCluster (scheduler, its HTTP endpoint, nannies, workers)
-    listens on :data:`LOOPBACK`, on a free port; its workers keep their scratch files
-    in ``local_directory`` (``OUT/.dask-scratch`` for ``fleet-replay``).
+    The LocalCluster's workers keep their scratch files in ``local_directory``
+    (``OUT/.dask-scratch`` for ``fleet-replay``).
     """
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler:
         try:
             return Client(scheduler, timeout='30s')
         except OSError as err:
             raise HpcFoulError(f'--scheduler {scheduler}: cannot connect ({err})') from err
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker,
-                           processes=True, host=LOOPBACK, scheduler_port=0,
-                           dashboard_address=f'{LOOPBACK}:0', silence_logs=40,
-                           local_directory=None if local_directory is None
-                           else str(local_directory))
-    return Client(cluster)
+    return Client(local_cluster(workers, threads_per_worker, local_directory))
 
 
 class _Lock:

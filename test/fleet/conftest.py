@@ -72,13 +72,11 @@ def archive(tmp_path_factory) -> dict[str, Path]:
 @pytest.fixture(scope='session')
 def client(tmp_path_factory):
     """A 2-worker LocalCluster on 127.0.0.1 (one thread each), shared by the in-process tests."""
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
-    from hpcfoul_ros.fleet.runner import LOOPBACK
+    from hpcfoul_ros.fleet.runner import local_cluster
 
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host=LOOPBACK,
-                           scheduler_port=0, dashboard_address=f'{LOOPBACK}:0', silence_logs=40,
-                           local_directory=str(tmp_path_factory.mktemp('dask')))
+    cluster = local_cluster(2, 1, tmp_path_factory.mktemp('dask'))  # as fleet-replay's
     with Client(cluster) as c:
         yield c
     cluster.close()

@@ -209,3 +209,13 @@ def test_manifest_errors_name_the_field(tmp_path):
     assert res.returncode == 2 and '--workers: 0 is outside the valid range' in res.stderr
     res = hpcfoul('fleet-status', '--db', str(tmp_path / 'none.sqlite'))
     assert res.returncode == 2 and 'no such fleet registry' in res.stderr
+
+
+def test_local_cluster_workers_keep_glibc_malloc_defaults(client):
+    """Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536, which fixes glibc's mmap threshold
+    and cost +20-25 % CPU per bag (docs/performance.md); our LocalCluster leaves it unset."""
+    import os
+
+    envs = client.run(os.environ.get, 'MALLOC_TRIM_THRESHOLD_')
+    assert len(envs) == 2
+    assert set(envs.values()) == {os.environ.get('MALLOC_TRIM_THRESHOLD_')}

@@ -25,7 +25,10 @@ def test_status_ranks_by_flights_to_wash_and_uses_p5_p95(tmp_path, archive):
                 assert res['ok'], res
                 reg.record_bag(serial, str(archive[n]), res['replay']['digest'], res)
                 state, replay = res['state'], res['replay']
-        reg.set_prognosis('RAK-1', 120.5, 180.25)
+        # stored verbatim (arbitrary values: this checks storage and ranking, no physics)
+        reg.set_prognosis('RAK-1', {'cycles_to_threshold': {'p05': 120.5, 'p50': 150.0,
+                                                        'p95': 180.25},
+                                    'exposure_multiplier': {'mean': 1.25, 'sd': 0.125}})
         ranked = reg.status()
     ftw = [r['flights_to_wash'] for r in ranked]
     assert all(v is not None and v > 0 for v in ftw)
@@ -34,12 +37,17 @@ def test_status_ranks_by_flights_to_wash_and_uses_p5_p95(tmp_path, archive):
     order = [r['serial'] for r in ranked]
     assert order.index('RAK-3') < order.index('RAK-1')
     rak1 = ranked[order.index('RAK-1')]
-    assert (rak1['flights_to_wash_p5'], rak1['flights_to_wash_p95']) == (120.5, 180.25)
-    assert all(r['flights_to_wash_p5'] is None for r in ranked if r['serial'] != 'RAK-1')
+    assert (rak1['flights_to_wash_p5'], rak1['flights_to_wash_p50'],
+            rak1['flights_to_wash_p95']) == (120.5, 150.0, 180.25)
+    assert (rak1['exposure_multiplier'], rak1['exposure_multiplier_sd']) == (1.25, 0.125)
+    assert rak1['prognosis_cycle'] == rak1['cycles'] and rak1['prognosis_age_flights'] == 0
+    assert rak1['prognosis_source'] == 'estimate'
+    assert all(r['flights_to_wash_p5'] is None and r['prognosis_cycle'] is None
+               for r in ranked if r['serial'] != 'RAK-1')
     res = hpcfoul('fleet-status', '--db', str(db))
     assert res.returncode == 0, res.stderr
     line = next(ln for ln in res.stdout.splitlines() if "'RAK-1'" in ln)
-    assert '120' in line and '180' in line
+    assert ' 120 ' in line and ' 150 ' in line and ' 180 ' in line and ' 1.250 ' in line
     js = json.loads(hpcfoul('fleet-status', '--db', str(db), '--json').stdout)
     assert [e['serial'] for e in js['engines']] == order
     assert [e['rank'] for e in js['engines']] == [1, 2, 3, 4]

@@ -1,0 +1,149 @@
+"""The prognostics estimate in the fleet registry (issue 13 item 3, DESIGN.md s.8 and s.10).
+
+``hpcfoul estimate --db --serial`` stores ``cycles_to_threshold`` P5/P50/P95 and the
+exposure multiplier of a registered engine; ``fleet-status`` shows them; a version 1
+registry (no prognosis columns) is read as it is and migrated when written.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+
+import pytest
+
+from hpcfoul_ros.core.errors import HpcFoulError
+from hpcfoul_ros.fleet.manifest import read_manifest
+from hpcfoul_ros.fleet.registry import PROGNOSIS_COLUMNS, SCHEMA_VERSION, Registry
+from hpcfoul_ros.fleet.runner import run_fleet
+from test.fleet.conftest import HOSTILE_SERIALS, hpcfoul, write_manifest
+
+SERIAL = HOSTILE_SERIALS[0]  # quotes and SQL: data, never SQL
+ESTIMATE = {'cycles_to_threshold': {'p05': 300.0, 'p50': 400.0, 'p95': 500.0},
+            'exposure_multiplier': {'mean': 1.5, 'sd': 0.25}}  # stored verbatim, no physics
+
+
+@pytest.fixture(scope='module')
+def fleet_db(tmp_path_factory, archive, client):
+    """A registry of two engines: SERIAL (3 RAK bags, 6 flights) and 'OTHER' (1 bag)."""
+    tmp = tmp_path_factory.mktemp('prognosis')
+    rows = [{'engine_serial': SERIAL, 'bag': str(archive[f'rak{i}'])} for i in range(3)]
+    rows.append({'engine_serial': 'OTHER', 'bag': str(archive['lpa0'])})
+    out = tmp / 'out'
+    run_fleet(read_manifest(write_manifest(tmp / 'm.csv', rows)), out, out / 'fleet.sqlite', {},
+              client=client, progress=False)
+    return out / 'fleet.sqlite'
+
+
+def _measurements(path, flights, factor):
+    """A measured trend fouling ``factor`` times as fast as the modelled one."""
+    path.write_text('cycle,delta_eta\n' + ''.join(
+        f'{f["cycle"]},{f["delta_eta"] * factor!r}\n' for f in flights))
+    return path
+
+
+def _copy(db, dest):
+    src = sqlite3.connect(db)
+    dst = sqlite3.connect(dest)
+    src.backup(dst)
+    src.close()
+    dst.close()
+    return dest
+
+
+def test_estimate_stored_for_serial_and_shown_by_fleet_status(tmp_path, fleet_db):
+    db = _copy(fleet_db, tmp_path / 'fleet.sqlite')
+    with Registry(db, readonly=True) as reg:
+        flights = reg.flights(SERIAL)
+    assert [f['cycle'] for f in flights] == list(range(1, 7))
+    meas = _measurements(tmp_path / 'M.csv', flights, 1.5)
+    res = hpcfoul('estimate', '--db', str(db), '--serial', SERIAL, '--measurements', str(meas),
+                  '--samples', '300', '--json')
+    assert res.returncode == 0, res.stderr
+    est = json.loads(res.stdout)
+    assert est['cycles'] == 6 and est['registry'] == {'db': str(db), 'serial': SERIAL,
+                                                      'cycle': 6}
+    # the doses came from the registry: the same estimate from a doses file of them
+    doses = tmp_path / 'D.csv'
+    doses.write_text('dose_mg\n' + ''.join(f'{f["dose_mg"]!r}\n' for f in flights))
+    alone = json.loads(hpcfoul('estimate', '--doses', str(doses), '--measurements', str(meas),
+                               '--samples', '300', '--json').stdout)
+    assert alone['cycles_to_threshold'] == est['cycles_to_threshold']
+    assert alone['exposure_multiplier'] == est['exposure_multiplier']
+    c, m = est['cycles_to_threshold'], est['exposure_multiplier']
+    status = json.loads(hpcfoul('fleet-status', '--db', str(db), '--json').stdout)
+    row = next(e for e in status['engines'] if e['serial'] == SERIAL)
+    assert (row['flights_to_wash_p5'], row['flights_to_wash_p50'],
+            row['flights_to_wash_p95']) == (c['p05'], c['p50'], c['p95'])
+    assert (row['exposure_multiplier'], row['exposure_multiplier_sd']) == (m['mean'], m['sd'])
+    assert (row['prognosis_cycle'], row['prognosis_source']) == (6, 'estimate')
+    other = next(e for e in status['engines'] if e['serial'] == 'OTHER')
+    assert other['flights_to_wash_p5'] is None and other['exposure_multiplier'] is None
+    text = hpcfoul('fleet-status', '--db', str(db)).stdout
+    line = next(ln for ln in text.splitlines() if repr(SERIAL)[:12] in ln)
+    assert f' {c["p05"]:.0f} ' in line and f' {c["p95"]:.0f} ' in line
+    assert f' {m["mean"]:.3f} ' in line
+
+
+def test_estimate_for_unknown_serial_or_wrong_history_is_refused(tmp_path, fleet_db):
+    db = _copy(fleet_db, tmp_path / 'fleet.sqlite')
+    with Registry(db, readonly=True) as reg:
+        flights = reg.flights(SERIAL)
+        before = reg.status()
+    meas = _measurements(tmp_path / 'M.csv', flights, 1.5)
+    res = hpcfoul('estimate', '--db', str(db), '--serial', 'ESN "nope"', '--measurements',
+                  str(meas))
+    assert res.returncode == 2 and '--serial \'ESN "nope"\': no such engine' in res.stderr
+    doses = tmp_path / 'D.csv'
+    doses.write_text('dose_mg\n' + ''.join(f'{f["dose_mg"]!r}\n' for f in flights[:4]))
+    res = hpcfoul('estimate', '--db', str(db), '--serial', SERIAL, '--doses', str(doses),
+                  '--measurements', str(_measurements(tmp_path / 'M4.csv', flights[:4], 1.5)))
+    assert res.returncode == 2 and '4 flights, but engine' in res.stderr
+    assert 'is at cycle 6' in res.stderr
+    res = hpcfoul('estimate', '--db', str(db), '--measurements', str(meas))
+    assert res.returncode == 2 and '--db/--serial: give both' in res.stderr
+    with Registry(db, readonly=True) as reg:
+        assert reg.status() == before  # nothing stored
+    with Registry(db) as reg, pytest.raises(HpcFoulError, match="'ESN 9': no such engine"):
+        reg.set_prognosis('ESN 9', ESTIMATE)
+
+
+def test_wash_clears_the_prognosis(tmp_path, fleet_db):
+    db = _copy(fleet_db, tmp_path / 'fleet.sqlite')
+    with Registry(db) as reg:
+        reg.set_prognosis('OTHER', ESTIMATE)
+        assert reg.engine('OTHER')['flights_to_wash_p50'] == 400.0
+    res = hpcfoul('fleet-wash', '--db', str(db), '--serial', 'OTHER')
+    assert res.returncode == 0, res.stderr
+    with Registry(db, readonly=True) as reg:
+        row = reg.engine('OTHER')
+    assert all(row[c] is None for c, _ in PROGNOSIS_COLUMNS if c != 'prognostics_json')
+    assert row['prognostics'] is None
+
+
+def test_schema_1_registry_read_as_is_and_migrated_when_written(tmp_path, fleet_db):
+    db = _copy(fleet_db, tmp_path / 'fleet.sqlite')
+    conn = sqlite3.connect(db)  # make it what schema version 1 wrote
+    for name, _ in PROGNOSIS_COLUMNS:
+        conn.execute(f'ALTER TABLE engines DROP COLUMN {name}')
+    conn.execute("UPDATE meta SET value = '1' WHERE key = 'schema_version'")
+    conn.commit()
+    conn.close()
+    with Registry(db, readonly=True) as reg:
+        old = reg.status()
+    assert {r['serial'] for r in old} == {SERIAL, 'OTHER'}
+    assert all(r['flights_to_wash_p50'] is None and r['flights_to_wash'] > 0 for r in old)
+    with Registry(db) as reg:  # migrated: same rows, prognosis columns there
+        assert reg.conn.execute("SELECT value FROM meta WHERE key='schema_version'"
+                                ).fetchone()[0] == str(SCHEMA_VERSION) == '2'
+        assert reg.status() == old
+        reg.set_prognosis(SERIAL, ESTIMATE, cycle=4)
+        row = next(r for r in reg.status() if r['serial'] == SERIAL)
+    assert (row['flights_to_wash_p50'], row['prognosis_cycle'], row['prognosis_age_flights']) \
+        == (400.0, 4, 2)
+    conn = sqlite3.connect(db)
+    conn.execute("UPDATE meta SET value = '3' WHERE key = 'schema_version'")
+    conn.commit()
+    conn.close()
+    with pytest.raises(HpcFoulError, match="schema version '3' is not one of the supported"):
+        Registry(db)
