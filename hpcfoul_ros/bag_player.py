@@ -2,7 +2,7 @@
 ``ros2 bag play`` (no rosbag2 wheel), so the node's live path can be driven from bags.
 
     bag_player BAG [--rate 50] [--topics flight_phase altitude ...] [--max-idle 1.0]
-               [--ros-args -r __ns:=/engine1]
+               [--paced-by ENGINE_ID] [--ros-args -r __ns:=/engine1]
 
 Every topic of the bag whose message type is importable (``pkg.msg``) is published
 under its bag name (relative names resolve in the player's namespace), the raw CDR
@@ -13,6 +13,14 @@ each sample with the log time it was recorded at. Pacing is ``--rate`` times rea
 time; an idle stretch (e.g. the parked turnaround between flights) that would take
 longer than ``--max-idle`` wall seconds is shortened to that (sim time still jumps by
 the full stretch).
+
+``--paced-by ENGINE_ID`` plays in lockstep with one ``fouling_node`` (run it with a small
+``diagnostics_period_s``, e.g. 0.005 s): from the node's ``/diagnostics`` the player
+waits, after each ``/clock`` tick, until the node's clock shows it (re-sending the tick
+meanwhile), and after each log time's messages, until the node has taken them all
+(accepted or rejected; counted are the messages on topics that have a subscriber). So
+every sample is stamped with exactly its log time however loaded the machine is;
+``--rate`` is then only the fastest pace.
 
 QoS: reliable, volatile, keep-last ``--depth`` (default 100). That matches the node's
 best-effort input subscriptions (a best-effort subscription hears a reliable
@@ -30,6 +38,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from .bag import BagError, bag_topic_types, iter_raw_messages
+from .core.errors import HpcFoulError
 
 __all__ = ['bag_topic_types', 'iter_raw_messages', 'main']
 
@@ -55,6 +64,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--wait', type=float, default=10.0,
                    help='wait this long for a subscriber before playing [s]')
     p.add_argument('--no-clock', action='store_true', help='do not publish /clock')
+    p.add_argument('--paced-by', metavar='ENGINE_ID', default='',
+                   help='wait for the fouling_node with this engine_id to take each tick and '
+                        "each log time's messages (from its /diagnostics)")
+    p.add_argument('--pace-timeout', type=float, default=20.0,
+                   help='with --paced-by: longest wait for the node to take one step [s]')
     return p
 
 
@@ -95,8 +109,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             node.get_logger().warning(f'{topic}: type {msgtype} not importable; not played')
             continue
         pubs[topic] = node.create_publisher(cls, topic, qos)
+    sync = spinner = executor = None
+    if args.paced_by:
+        from rclpy.executors import SingleThreadedExecutor
+
+        from .flight_publisher import BackgroundSpin, DiagnosticsLockstep
+
+        sync = DiagnosticsLockstep(node, args.paced_by, timeout_s=args.pace_timeout)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spinner = BackgroundSpin(executor)
     status = 0
     count = 0
+    counted = 0  # messages published on topics with a subscriber (what --paced-by awaits)
     try:
         deadline = time.monotonic() + args.wait
         counts: tuple[int, ...] = ()
@@ -108,11 +133,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             elif any(counts) and time.monotonic() - steady_since > 0.5:
                 break
             time.sleep(0.05)
+        if sync is not None and not sync.wait_ready(max(deadline - time.monotonic(), 0.05)):
+            raise HpcFoulError(f'--paced-by: no /diagnostics of {args.paced_by!r} within '
+                               f'{args.wait:g} s')
         wall = time.monotonic()
         prev_t: int | None = None
 
         for topic, _msgtype, t, raw in messages:
             if t != prev_t:
+                if sync is not None and prev_t is not None:
+                    sync.wait_taken(counted)
                 lead = 0.0
                 if prev_t is not None:
                     step = max(0.0, (t - prev_t) * 1e-9 / args.rate)
@@ -126,6 +156,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     msg = Clock()
                     msg.clock.sec, msg.clock.nanosec = divmod(t, 10**9)
                     clock_pub.publish(msg)
+                    while sync is not None and not sync.clock_reached(t, t):
+                        clock_pub.publish(msg)  # re-tick until the node has it
                 if prev_t is None:  # the first tick must reach the node before any sample
                     time.sleep(0.2)
                     wall = time.monotonic()
@@ -137,14 +169,23 @@ def main(argv: Sequence[str] | None = None) -> int:
             if pub is not None:
                 pub.publish(raw)
                 count += 1
+                counted += sync is not None and pub.get_subscription_count() > 0
+        if sync is not None:
+            sync.wait_taken(counted)
         time.sleep(0.5)  # let the last messages go out
         node.get_logger().info(f'played {count} messages from {args.bag}')
     except (BagError, OSError) as err:
         print(f'bag_player: error: {err}', file=sys.stderr)
         status = 2
+    except HpcFoulError as err:  # --paced-by: the node did not keep up or never came
+        print(f'bag_player: error: {err}', file=sys.stderr)
+        status = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if spinner is not None:
+            spinner.stop()
+            executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
     return status

@@ -19,6 +19,7 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -158,7 +159,9 @@ class DiagnosticsLockstep:
         self.retry_s = retry_s
         self.stamp_ns = -1
         self.samples = -1
+        self.rejected = -1
         self.base: int | None = None
+        self.taken_base: int | None = None
         self._cond = threading.Condition()
         self._since = (None, 0.0)
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 50)
@@ -170,27 +173,45 @@ class DiagnosticsLockstep:
                 with self._cond:
                     self.stamp_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
                     self.samples = int(vals.get('samples', -1))
+                    self.rejected = int(vals.get('rejected_samples', -1))
                     self._cond.notify_all()
 
     def wait_ready(self, timeout_s: float = 30.0) -> bool:
-        """Wait for the node's first diagnostics; its sample count becomes the base."""
+        """Wait for the node's first diagnostics; its sample counts become the bases."""
         with self._cond:
             ok = self._cond.wait_for(lambda: self.samples >= 0, timeout_s)
             if ok and self.base is None:
                 self.base = self.samples
+                self.taken_base = self.samples + max(self.rejected, 0)
             return ok
 
-    def __call__(self, kind: str, index: int, smp: FlightSample) -> bool:
+    def clock_reached(self, key: Any, stamp_ns: int) -> bool:
+        """True once the node's clock is at ``stamp_ns`` [ns]; False after ``retry_s``
+        (the caller re-sends the tick); raises after ``timeout_s`` for the same ``key``."""
         with self._cond:
-            if kind == 'clock':
-                if self._since[0] != index:
-                    self._since = (index, time.monotonic())
-                if self._cond.wait_for(lambda: self.stamp_ns >= smp.stamp_ns, self.retry_s):
-                    return True
-                if time.monotonic() - self._since[1] > self.timeout_s:
-                    raise HpcFoulError(f'fouling_node did not take /clock {smp.stamp_ns} '
-                                       f'within {self.timeout_s:g} s')
-                return False
+            if self._since[0] != key:
+                self._since = (key, time.monotonic())
+            if self._cond.wait_for(lambda: self.stamp_ns >= stamp_ns, self.retry_s):
+                return True
+            if time.monotonic() - self._since[1] > self.timeout_s:
+                raise HpcFoulError(f'fouling_node did not take /clock {stamp_ns} '
+                                   f'within {self.timeout_s:g} s')
+            return False
+
+    def wait_taken(self, published: int) -> None:
+        """Wait until the node has taken (accepted or rejected) ``published`` messages
+        since :meth:`wait_ready`; raises after ``timeout_s``."""
+        with self._cond:
+            want = (self.taken_base or 0) + published
+            if not self._cond.wait_for(lambda: self.samples + self.rejected >= want,
+                                       self.timeout_s):
+                raise HpcFoulError(f'fouling_node took {self.samples + self.rejected} '
+                                   f'samples, expected {want} within {self.timeout_s:g} s')
+
+    def __call__(self, kind: str, index: int, smp: FlightSample) -> bool:
+        if kind == 'clock':
+            return self.clock_reached(index, smp.stamp_ns)
+        with self._cond:
             want = (self.base or 0) + self.per_step * (index + 1)
             if not self._cond.wait_for(lambda: self.samples >= want, self.timeout_s):
                 raise HpcFoulError(f'fouling_node took {self.samples} samples, expected '

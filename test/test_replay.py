@@ -143,29 +143,41 @@ def test_node_replay_unreadable_bag_state_untouched(tmp_path, rak_bag, damage):
     assert state.read_bytes() == before
 
 
-def test_live_via_bag_player_within_one_percent(tmp_path):
-    # One RAK JJA flight played live at 100x real time with /clock; the node stamps
-    # samples with sim time. max_sample_gap_s 60 s of sim time = 0.6 s of wall time, so
-    # a scheduling stall on this shared machine does not drop an interval (the bag's
-    # own sampling is 1 s, so the offline result does not depend on this setting).
+def test_consistency_live_via_bag_player_equals_replay(tmp_path):
+    """One RAK JJA flight played live by ``bag_player --paced-by`` equals the replay.
+
+    The player drives the node's clock: it publishes each log time on ``/clock``, waits
+    until the node's diagnostics show that time, then publishes the messages logged at
+    it and waits until the node has taken them (``diagnostics_period_s`` 5 ms). So every
+    live sample is stamped with exactly its log time, whatever the machine's load, and
+    the live path applies the replay's rule to the replay's samples: held values,
+    left end point, phase at the interval start (core/chain/dose.py, "Integration rule,
+    shared by the profile path and the streaming integrator"; DESIGN.md s.7, one
+    tracker for live and replay). Same samples, same stamps, same rule: the dose and
+    deposits agree to rounding (rel 1e-12; the live path sums sample by sample where the
+    replay sums per chunk), not to a percent. Measured when written: identical.
+    """
     bag = write_flight_bag(streams(1), tmp_path / 'one')
-    ref = offline_replay(bag, tmp_path / 'offline.json', '--max-sample-gap', '60')
+    ref = offline_replay(bag, tmp_path / 'offline.json')
     state = tmp_path / 'live.json'
     log = (tmp_path / 'node.log').open('w')
     node = subprocess.Popen(node_cmd(use_sim_time=True, state_file=str(state),
-                                     max_sample_gap_s=60.0),
+                                     engine_id='eng_live', diagnostics_period_s=0.005),
                             env=ros_env(29), stdout=log, stderr=subprocess.STDOUT)
     try:
-        # the player waits for the node's subscriptions (--wait), then plays
+        # the player waits for the node's subscriptions and first diagnostics (--wait),
+        # then plays in lockstep; --rate only caps the pace
         player = subprocess.run([str(BIN / 'bag_player'), str(bag), '--rate', '100',
-                                 '--wait', repr(deadline(20))], env=ros_env(29),
-                                capture_output=True, text=True, timeout=deadline(60))
+                                 '--paced-by', 'eng_live', '--wait', repr(deadline(20)),
+                                 '--pace-timeout', repr(deadline(10))], env=ros_env(29),
+                                capture_output=True, text=True, timeout=deadline(150))
         assert player.returncode == 0, player.stderr
         end = time.monotonic() + deadline(15)
         while not (state.is_file() and tracker_of(state)['engine_state']['cycles'] >= 1):
             assert time.monotonic() < end, \
                 f'no touchdown checkpoint within {deadline(15):g} s: {log.name}'
             time.sleep(0.2)
+        live = tracker_of(state)
     finally:
         node.send_signal(2)
         try:
@@ -174,13 +186,13 @@ def test_live_via_bag_player_within_one_percent(tmp_path):
             node.kill()
             node.wait(5)
         log.close()
-    live = tracker_of(state)
     assert live['engine_state']['cycles'] == ref['cycles'] == 1
+    assert live['rejected_samples'] == 0 and live['gaps'] == 0, live
     ref_dose = ref['flights'][0]['dose_mg']
-    assert live['flights'][0]['dose_mg'] == pytest.approx(ref_dose, rel=0.01)
+    assert live['flights'][0]['dose_mg'] == pytest.approx(ref_dose, rel=1e-12)
     for j, st in enumerate(ref['stages']):
         assert live['engine_state']['stator_kg'][j] * 1e6 == pytest.approx(
-            st['stator_mg_per_blade'], rel=0.01)
+            st['stator_mg_per_blade'], rel=1e-12)
 
 
 def test_bag_player_unreadable_bag_exits_nonzero(tmp_path, rak_bag):
