@@ -118,14 +118,14 @@ class ConfigReader:
         if default is not None and key not in self.data:
             return float(default)
         return check_range(self._where(key), self.raw(key), low, high,
-                           low_inclusive=low_inclusive)
+                           low_inclusive=low_inclusive, error=ConfigError)
 
     def integer(self, key: str, low: int, high: int) -> int:
         value = self.raw(key)
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f'{self._where(key)}: expected an integer in [{low}, {high}], '
                               f'got {value!r}')
-        check_range(self._where(key), value, low, high)
+        check_range(self._where(key), value, low, high, error=ConfigError)
         return int(value)
 
     def text(self, key: str, default: str | None = None) -> str:
@@ -144,7 +144,8 @@ class ConfigReader:
         if length is not None and len(value) != length:
             raise ConfigError(f'{self._where(key)}: expected {length} entries, got {len(value)}')
         return tuple(
-            check_range(f'{self._where(key)}[{i}]', v, low, high, low_inclusive=low_inclusive)
+            check_range(f'{self._where(key)}[{i}]', v, low, high, low_inclusive=low_inclusive,
+                        error=ConfigError)
             for i, v in enumerate(value)
         )
 

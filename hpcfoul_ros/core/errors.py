@@ -131,6 +131,7 @@ def check_range(
     *,
     low_inclusive: bool = True,
     high_inclusive: bool = True,
+    error: type[HpcFoulError] = HpcFoulError,
 ) -> float:
     """Return ``value`` as a float if it is finite and inside the range, else raise.
 
@@ -144,19 +145,21 @@ def check_range(
         Range bounds.
     low_inclusive, high_inclusive : bool
         Whether the bounds themselves are valid.
+    error : type
+        The :class:`HpcFoulError` subclass raised (:class:`ConfigError` for a file field).
     """
     lo_br = '[' if low_inclusive else '('
     hi_br = ']' if high_inclusive else ')'
     rng = f'{lo_br}{low:g}, {high:g}{hi_br}'
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise HpcFoulError(f'{name}: expected a number in {rng}, got {_fmt(value)}')
+        raise error(f'{name}: expected a number in {rng}, got {_fmt(value)}')
     x = float(value)
     if not math.isfinite(x):
-        raise HpcFoulError(f'{name}: {_fmt(value)} is not finite; valid range {rng}')
+        raise error(f'{name}: {_fmt(value)} is not finite; valid range {rng}')
     below = x < low if low_inclusive else x <= low
     above = x > high if high_inclusive else x >= high
     if below or above:
-        raise HpcFoulError(f'{name}: {x:g} is outside the valid range {rng}')
+        raise error(f'{name}: {x:g} is outside the valid range {rng}')
     return x
 
 
@@ -178,9 +181,10 @@ def check_finite_array(
     return arr
 
 
-def check_choice(name: str, value: Any, choices: Iterable[str]) -> str:
-    """Return ``value`` if it is one of ``choices``, else raise naming the valid ones."""
+def check_choice(name: str, value: Any, choices: Iterable[str], *,
+                 error: type[HpcFoulError] = HpcFoulError) -> str:
+    """Return ``value`` if it is one of ``choices``, else raise ``error`` naming the valid ones."""
     options = list(choices)
     if not isinstance(value, str) or value not in options:
-        raise HpcFoulError(f'{name}: {_fmt(value)} is not one of {", ".join(options)}')
+        raise error(f'{name}: {_fmt(value)} is not one of {", ".join(options)}')
     return value

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..core.configio import read_csv
-from ..core.errors import HpcFoulError
+from ..core.errors import ConfigError, HpcFoulError
 
 __all__ = ['MAX_SERIAL_LENGTH', 'BagEntry', 'EngineJob', 'bag_start_ns', 'read_manifest',
            'serial_key']
@@ -94,7 +94,7 @@ def read_manifest(path: str | os.PathLike[str]) -> list[EngineJob]:
 
     Raises
     ------
-    HpcFoulError
+    ConfigError
         Missing columns, an empty ``engine_serial`` or ``bag``, a serial longer than
         :data:`MAX_SERIAL_LENGTH`, or the same bag twice for one engine (naming the line).
     """
@@ -107,20 +107,20 @@ def read_manifest(path: str | os.PathLike[str]) -> list[EngineJob]:
         serial = rec.get('engine_serial') or ''
         bag = (rec.get('bag') or '').strip()
         if not serial.strip():
-            raise HpcFoulError(f'{mpath}: line {line}: engine_serial is empty')
+            raise ConfigError(f'{mpath}: line {line}: engine_serial is empty')
         if len(serial) > MAX_SERIAL_LENGTH:
-            raise HpcFoulError(f'{mpath}: line {line}: engine_serial is {len(serial)} '
+            raise ConfigError(f'{mpath}: line {line}: engine_serial is {len(serial)} '
                                f'characters; the valid range is 1..{MAX_SERIAL_LENGTH}')
         if '\x00' in serial:
-            raise HpcFoulError(f'{mpath}: line {line}: engine_serial contains a NUL character')
+            raise ConfigError(f'{mpath}: line {line}: engine_serial contains a NUL character')
         if not bag:
-            raise HpcFoulError(f'{mpath}: line {line}: bag is empty')
+            raise ConfigError(f'{mpath}: line {line}: bag is empty')
         bag_path = Path(bag)
         if not bag_path.is_absolute():
             bag_path = base / bag_path
         resolved = str(bag_path.resolve())
         if (serial, resolved) in seen:
-            raise HpcFoulError(f'{mpath}: line {line}: bag {bag!r} is listed twice for engine '
+            raise ConfigError(f'{mpath}: line {line}: bag {bag!r} is listed twice for engine '
                                f'{serial!r}')
         seen.add((serial, resolved))
         airport = (rec.get('airport') or '').strip().upper() or None

@@ -1,12 +1,16 @@
-"""Malformed environment and flight-profile configs are named precisely (issue 2)."""
+"""Malformed environment and flight-profile configs are named precisely (issue 2).
+
+Each is a :class:`ConfigError` (issue 10 item 8, DESIGN.md s.7), not just any value error.
+"""
 
 from __future__ import annotations
 
 import pytest
 import yaml
 
-from hpcfoul_ros.core import HpcFoulError, load_environments, load_flight_profile
+from hpcfoul_ros.core import load_environments, load_flight_profile
 from hpcfoul_ros.core.configio import package_config_dir
+from hpcfoul_ros.core.errors import ConfigError
 
 
 def _mutated(tmp_path, name, mutate):
@@ -33,7 +37,7 @@ def _mutated(tmp_path, name, mutate):
      r'ground_ug_m3: inf is not finite'),
 ])
 def test_environment_errors(tmp_path, mutate, pattern):
-    with pytest.raises(HpcFoulError, match=pattern):
+    with pytest.raises(ConfigError, match=pattern):
         load_environments(_mutated(tmp_path, 'environments.yaml', mutate))
 
 
@@ -47,7 +51,7 @@ def test_environment_errors(tmp_path, mutate, pattern):
      r"phases\[0\]\.duration: 'taxi_sideways' is not one of taxi_out, taxi_in"),
 ])
 def test_flight_profile_errors(tmp_path, mutate, pattern):
-    with pytest.raises(HpcFoulError, match=pattern):
+    with pytest.raises(ConfigError, match=pattern):
         load_flight_profile(_mutated(tmp_path, 'flight_profile.yaml', mutate))
 
 

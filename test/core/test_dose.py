@@ -18,6 +18,7 @@ from hpcfoul_ros.core.chain.atmosphere import isa_density, isa_pressure, isa_tem
 from hpcfoul_ros.core.chain.dose import dose_rate_kg_s, flight_dose
 from hpcfoul_ros.core.chain.engine_flow import DeckMassFlow, SurrogateMassFlow
 from hpcfoul_ros.core.chain.environment import SEASONS, season_from_stamp_ns
+from hpcfoul_ros.core.errors import ConfigError
 from test import paper_tables as ref
 
 
@@ -59,11 +60,11 @@ def test_deck_reproduces_surrogate_on_its_grid_and_rejects_bad_files(tmp_path):
         assert_allclose(deck.total_flow_kg_s(a, m, n), flow.total_flow_kg_s(a, m, n), rtol=1e-12)
     bad = tmp_path / 'bad.csv'
     bad.write_text('altitude_m,mach,total_flow_kg_s\n0,0,1\n')
-    with pytest.raises(HpcFoulError, match='missing column.*n1_pct'):
+    with pytest.raises(ConfigError, match='missing column.*n1_pct'):  # DESIGN.md s.7
         DeckMassFlow(bad)
     lines = (tmp_path / 'deck.csv').read_text().splitlines()
     bad.write_text('\n'.join(lines[:-1]) + '\n')
-    with pytest.raises(HpcFoulError, match='full grid'):
+    with pytest.raises(ConfigError, match='full grid'):
         DeckMassFlow(bad)
 
 

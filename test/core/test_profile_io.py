@@ -20,7 +20,7 @@ from hpcfoul_ros.core.data.profile_io import (
     read_profile_csv,
     read_profile_netcdf,
 )
-from hpcfoul_ros.core.errors import HpcFoulError
+from hpcfoul_ros.core.errors import ConfigError, HpcFoulError
 
 G0 = 9.80665
 BIN_SPLIT = (0.2, 0.3, 0.5)  # share of the dust mass in CAMS bins aermr04..06
@@ -152,32 +152,34 @@ def test_netcdf_levels_cut_at_top_and_extended_to_ground(tmp_path):
 def test_profile_errors(tmp_path, rak):
     p = tmp_path / 'bad.csv'
     p.write_text('height_m,conc\n0,1\n')
-    with pytest.raises(HpcFoulError, match='missing column.*season'):
+    with pytest.raises(ConfigError, match='missing column.*season'):
         read_profile_csv(p)
     write_csv(p, [0, 100], [[1, 2]] * 3, seasons=SEASONS[:3])
-    with pytest.raises(HpcFoulError, match='no rows for SON'):
+    with pytest.raises(ConfigError, match='no rows for SON'):
         read_profile_csv(p)
     write_csv(p, [100, 200], [[1, 2]] * 4)
-    with pytest.raises(HpcFoulError, match='starting at 0 m'):
+    with pytest.raises(ConfigError, match='starting at 0 m'):
         read_profile_csv(p)
     p.write_text('height_m,season,concentration_ug_m3\n0,JJA,-1\n')
-    with pytest.raises(HpcFoulError, match='line 2: concentration_ug_m3.*valid range'):
+    with pytest.raises(ConfigError, match='line 2: concentration_ug_m3.*valid range'):
         read_profile_csv(p)
     p.write_text('height_m,season,concentration_ug_m3\n0,JUL,1\n')
-    with pytest.raises(HpcFoulError, match="season 'JUL' is not one of"):
+    with pytest.raises(ConfigError, match="season 'JUL' is not one of"):
         read_profile_csv(p)
     nc = tmp_path / 'multi.nc'
     write_cams(nc, rak.heights_m, rak.concentration_kg_m3 / UG_M3, grid_points=2)
-    with pytest.raises(HpcFoulError, match='latitude points; give the airport latitude'):
+    with pytest.raises(ConfigError, match='latitude points; give the airport latitude'):
         read_profile_netcdf(nc)
     junk = tmp_path / 'junk.nc'
     junk.write_bytes(b'not netcdf')
-    with pytest.raises(HpcFoulError, match='not a NetCDF file'):
+    with pytest.raises(ConfigError, match='not a NetCDF file'):
         read_profile_netcdf(junk)
-    with pytest.raises(HpcFoulError, match="'XYZ' is not in the environment set"):
+    # An unknown airport code is an argument error, not a file error (DESIGN.md s.7).
+    with pytest.raises(HpcFoulError, match="'XYZ' is not in the environment set") as exc:
         environments_with_profile(default_environments(), tmp_path / 'multi.nc', 'XYZ',
                                   latitude=31.6, longitude=-8.0)
-    with pytest.raises(HpcFoulError, match='none of the dust mixing-ratio variables'):
+    assert not isinstance(exc.value, ConfigError)
+    with pytest.raises(ConfigError, match='none of the dust mixing-ratio variables'):
         read_profile_netcdf(nc, dust_variables=('aermr99',))
 
 
@@ -193,7 +195,7 @@ def test_netcdf_needs_every_season(tmp_path, rak):
                            ('air_density', [1.2, 1.1])):
             v = nc.createVariable(name, 'd', ('time', 'level'))
             v[:] = [vals]
-    with pytest.raises(HpcFoulError, match='no time steps in MAM, JJA, SON'):
+    with pytest.raises(ConfigError, match='no time steps in MAM, JJA, SON'):
         read_profile_netcdf(path)
 
 
@@ -206,5 +208,5 @@ def test_netcdf4_without_h5netcdf_explains(tmp_path):
         pytest.skip('h5netcdf is installed; the NetCDF-4 path is available')
     path = tmp_path / 'cams4.nc'
     path.write_bytes(b'\x89HDF\r\n\x1a\n' + bytes(64))
-    with pytest.raises(HpcFoulError, match='install the optional package h5netcdf'):
+    with pytest.raises(ConfigError, match='install the optional package h5netcdf'):
         read_profile_netcdf(path)

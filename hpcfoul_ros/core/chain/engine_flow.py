@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 from scipy.interpolate import RegularGridInterpolator
 
 from ..configio import csv_number, read_csv
-from ..errors import HpcFoulError
+from ..errors import ConfigError
 from .atmosphere import (
     SEA_LEVEL_PRESSURE,
     SEA_LEVEL_TEMPERATURE,
@@ -78,7 +78,7 @@ class DeckMassFlow:
         axes = [np.unique(rows[:, i]) for i in range(3)]
         shape = tuple(a.size for a in axes)
         if any(s < 2 for s in shape) or rows.shape[0] != np.prod(shape):
-            raise HpcFoulError(
+            raise ConfigError(
                 f'{self.path}: expected a full grid of altitude_m x mach x n1_pct with at '
                 f'least 2 values each ({"x".join(map(str, shape))} = {int(np.prod(shape))} '
                 f'rows), got {rows.shape[0]} rows')
@@ -86,7 +86,7 @@ class DeckMassFlow:
         grid = np.full(shape, np.nan)
         grid[idx] = rows[:, 3]
         if np.isnan(grid).any():
-            raise HpcFoulError(f'{self.path}: the grid has duplicate or missing points')
+            raise ConfigError(f'{self.path}: the grid has duplicate or missing points')
         self.axes = axes
         self._interp = RegularGridInterpolator(axes, grid, method='linear')
 
@@ -103,7 +103,7 @@ def _read_deck(path: Path) -> np.ndarray:
     for line, rec in read_csv(path, DeckMassFlow.COLUMNS):
         vals = [csv_number(str(path), line, c, rec) for c in DeckMassFlow.COLUMNS]
         if not np.all(np.isfinite(vals)) or vals[3] < 0:
-            raise HpcFoulError(f'{path}: line {line}: values must be finite and '
+            raise ConfigError(f'{path}: line {line}: values must be finite and '
                                'total_flow_kg_s >= 0')
         rows.append(vals)
     return np.asarray(rows)

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..configio import ConfigReader, load_yaml, package_config_dir
-from ..errors import HpcFoulError, check_choice
+from ..errors import ConfigError, check_choice
 
 __all__ = [
     'SEASONS',
@@ -152,7 +152,7 @@ def _location(a: ConfigReader) -> tuple[float | None, float | None, float | None
     has = [a.has(k) for k in ('latitude_deg', 'longitude_deg')]
     if any(has) and not all(has):
         missing = 'latitude_deg' if not has[0] else 'longitude_deg'
-        raise HpcFoulError(f'{a.source}: {a.path(missing)}: missing field (give both '
+        raise ConfigError(f'{a.source}: {a.path(missing)}: missing field (give both '
                            'latitude_deg and longitude_deg, or neither)')
     lat = a.number('latitude_deg', -90.0, 90.0) if has[0] else None
     lon = a.number('longitude_deg', -180.0, 180.0) if has[1] else None
@@ -164,7 +164,7 @@ def _location(a: ConfigReader) -> tuple[float | None, float | None, float | None
 def _tabulated(r: ConfigReader) -> tuple[np.ndarray, np.ndarray]:
     heights = np.asarray(r.numbers('heights_m', None, 0.0, 20000.0))
     if heights.size < 2 or heights[0] != 0.0 or np.any(np.diff(heights) <= 0):
-        raise HpcFoulError(f'{r.source}: {r.path("heights_m")}: expected at least 2 strictly '
+        raise ConfigError(f'{r.source}: {r.path("heights_m")}: expected at least 2 strictly '
                            'increasing heights starting at 0 m')
     conc = r.section('concentration_ug_m3')
     if conc.has('all'):
@@ -199,7 +199,7 @@ def load_environments(path: str | Path | None = None) -> EnvironmentSet:
         elif kind == 'exponential':
             heights, table = _exponential(prof)
         else:
-            raise HpcFoulError(f'{p}: {prof.path("type")}: {kind!r} is not one of '
+            raise ConfigError(f'{p}: {prof.path("type")}: {kind!r} is not one of '
                                'tabulated, exponential')
         lat, lon, elev = _location(a)
         airports[str(code)] = AirportEnvironment(
@@ -214,7 +214,7 @@ def load_environments(path: str | Path | None = None) -> EnvironmentSet:
             elevation_m=elev,
         )
     if not airports:
-        raise HpcFoulError(f'{p}: airports: expected at least one airport')
+        raise ConfigError(f'{p}: airports: expected at least one airport')
     return EnvironmentSet(airports=airports, source=str(p))
 
 

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..configio import ConfigReader, load_yaml, package_config_dir
-from ..errors import HpcFoulError, check_choice, check_range
+from ..errors import ConfigError, check_choice, check_range
 from .environment import AirportEnvironment
 
 __all__ = [
@@ -140,14 +140,14 @@ def load_flight_profile(path: str | Path | None = None) -> FlightProfile:
     root = ConfigReader(load_yaml(p), str(p))
     raw = root.raw('phases')
     if not isinstance(raw, list) or not raw:
-        raise HpcFoulError(f'{p}: phases: expected a non-empty list')
+        raise ConfigError(f'{p}: phases: expected a non-empty list')
     segments = []
     for i, item in enumerate(raw):
         r = ConfigReader(item, str(p), f'phases[{i}]')
-        name = check_choice(f'{p}: phases[{i}].name', r.text('name'), PHASES)
+        name = check_choice(f'{p}: phases[{i}].name', r.text('name'), PHASES, error=ConfigError)
         if r.has('duration'):
             taxi = check_choice(f'{p}: phases[{i}].duration', r.text('duration'),
-                                ('taxi_out', 'taxi_in'))
+                                ('taxi_out', 'taxi_in'), error=ConfigError)
             segments.append(PhaseSegment(
                 name, None, np.array([r.number('altitude_m', -500.0, 15000.0)]),
                 np.array([r.number('mach', 0.0, 1.0)]),
@@ -155,7 +155,7 @@ def load_flight_profile(path: str | Path | None = None) -> FlightProfile:
             continue
         t = np.asarray(r.numbers('time_s', None, 0.0, 1e5))
         if t.size < 2 or t[0] != 0.0 or np.any(np.diff(t) <= 0):
-            raise HpcFoulError(f'{p}: phases[{i}].time_s: expected increasing times from 0 s')
+            raise ConfigError(f'{p}: phases[{i}].time_s: expected increasing times from 0 s')
         segments.append(PhaseSegment(
             name, t,
             np.asarray(r.numbers('altitude_m', t.size, -500.0, 15000.0)),

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..chain.environment import SEASONS, UG_M3, AirportEnvironment, EnvironmentSet
 from ..configio import csv_number, read_csv
-from ..errors import HpcFoulError, check_range
+from ..errors import ConfigError, ConfigOSError, HpcFoulError, check_range
 
 __all__ = [
     'CAMS_DUST_VARIABLES',
@@ -68,15 +68,15 @@ _UNIT_SECONDS = {'second': 1.0, 'sec': 1.0, 's': 1.0, 'minute': 60.0, 'min': 60.
 def _check_table(src: str, heights: np.ndarray, table_ug: np.ndarray,
                  ) -> tuple[np.ndarray, np.ndarray]:
     if heights.size < 2 or heights[0] != 0.0 or np.any(np.diff(heights) <= 0):
-        raise HpcFoulError(f'{src}: height_m: expected at least 2 strictly increasing heights '
+        raise ConfigError(f'{src}: height_m: expected at least 2 strictly increasing heights '
                            'starting at 0 m (heights above the airport)')
     if heights[-1] > 20000.0:
-        raise HpcFoulError(f'{src}: height_m: {heights[-1]:g} is outside the valid range '
+        raise ConfigError(f'{src}: height_m: {heights[-1]:g} is outside the valid range '
                            '[0, 20000] m')
     bad = ~np.isfinite(table_ug) | (table_ug < 0) | (table_ug > 1e6)
     if bad.any():
         s, i = np.argwhere(bad)[0]
-        raise HpcFoulError(f'{src}: concentration_ug_m3 at {SEASONS[s]} {heights[i]:g} m = '
+        raise ConfigError(f'{src}: concentration_ug_m3 at {SEASONS[s]} {heights[i]:g} m = '
                            f'{table_ug[s, i]!r} is outside the valid range [0, 1e+06] (finite)')
     return heights, table_ug * UG_M3
 
@@ -96,29 +96,29 @@ def read_profile_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     for line, rec in read_csv(p, CSV_COLUMNS):
         season = (rec['season'] or '').strip()
         if season not in (*SEASONS, 'all'):
-            raise HpcFoulError(f'{p}: line {line}: season {season!r} is not one of '
+            raise ConfigError(f'{p}: line {line}: season {season!r} is not one of '
                                f'{", ".join(SEASONS)}, all')
         h = csv_number(str(p), line, 'height_m', rec)
         c = csv_number(str(p), line, 'concentration_ug_m3', rec)
-        check_range(f'{p}: line {line}: height_m', h, 0.0, 20000.0)
-        check_range(f'{p}: line {line}: concentration_ug_m3', c, 0.0, 1e6)
+        check_range(f'{p}: line {line}: height_m', h, 0.0, 20000.0, error=ConfigError)
+        check_range(f'{p}: line {line}: concentration_ug_m3', c, 0.0, 1e6, error=ConfigError)
         per = rows.setdefault(season, {})
         if h in per:
-            raise HpcFoulError(f'{p}: line {line}: duplicate height_m {h:g} for '
+            raise ConfigError(f'{p}: line {line}: duplicate height_m {h:g} for '
                                f'season {season}')
         per[h] = c
     if 'all' in rows:
         if len(rows) > 1:
-            raise HpcFoulError(f'{p}: season: use either "all" or the four seasons, not both')
+            raise ConfigError(f'{p}: season: use either "all" or the four seasons, not both')
         rows = {s: rows['all'] for s in SEASONS}
     absent = [s for s in SEASONS if s not in rows]
     if absent:
-        raise HpcFoulError(f'{p}: season: no rows for {", ".join(absent)} (every season, or '
+        raise ConfigError(f'{p}: season: no rows for {", ".join(absent)} (every season, or '
                            'a single "all" profile, is required)')
     heights = np.array(sorted(rows[SEASONS[0]]))
     for s in SEASONS[1:]:
         if sorted(rows[s]) != heights.tolist():
-            raise HpcFoulError(f'{p}: height_m: season {s} has different heights from '
+            raise ConfigError(f'{p}: height_m: season {s} has different heights from '
                                f'{SEASONS[0]}; every season needs the same heights')
     table = np.array([[rows[s][h] for h in heights] for s in SEASONS])
     return _check_table(str(p), heights, table)
@@ -134,14 +134,14 @@ class _Dataset:
         try:
             magic = path.read_bytes()[:4]
         except OSError as err:
-            raise HpcFoulError(f'{path}: cannot read ({err.strerror or err})') from err
+            raise ConfigOSError.wrap(f'{path}: cannot read ({err.strerror or err})', err) from err
         self.variables: dict[str, tuple[np.ndarray, tuple[str, ...], dict[str, Any]]] = {}
         if magic[:3] == b'CDF':
             self._read_netcdf3()
         elif magic == b'\x89HDF':
             self._read_hdf5()
         else:
-            raise HpcFoulError(f'{path}: not a NetCDF file (expected NetCDF-3 "CDF" or '
+            raise ConfigError(f'{path}: not a NetCDF file (expected NetCDF-3 "CDF" or '
                                'NetCDF-4/HDF5 signature)')
 
     def _read_netcdf3(self) -> None:
@@ -155,13 +155,13 @@ class _Dataset:
                         np.array(var.getValue(), dtype=float)
                     self.variables[name] = (data, tuple(var.dimensions), attrs)
         except (OSError, ValueError, TypeError) as err:
-            raise HpcFoulError(f'{self.path}: cannot read NetCDF ({err})') from err
+            raise ConfigError(f'{self.path}: cannot read NetCDF ({err})') from err
 
     def _read_hdf5(self) -> None:
         try:
             import h5netcdf
         except ImportError as err:
-            raise HpcFoulError(
+            raise ConfigError(
                 f'{self.path}: NetCDF-4/HDF5 file; install the optional package h5netcdf '
                 '(pip install h5netcdf) or convert it with "nccopy -k classic in.nc out.nc"'
             ) from err
@@ -179,14 +179,14 @@ class _Dataset:
                         attrs.get('add_offset', 0.0))
                     self.variables[name] = (data, tuple(var.dimensions), attrs)
         except (OSError, ValueError, TypeError) as err:
-            raise HpcFoulError(f'{self.path}: cannot read NetCDF-4 ({err})') from err
+            raise ConfigError(f'{self.path}: cannot read NetCDF-4 ({err})') from err
 
     def find(self, names: Sequence[str], what: str, required: bool = True) -> str | None:
         for n in names:
             if n in self.variables:
                 return n
         if required:
-            raise HpcFoulError(f'{self.path}: no {what} variable (looked for '
+            raise ConfigError(f'{self.path}: no {what} variable (looked for '
                                f'{", ".join(names)}; available: {", ".join(self.variables)})')
         return None
 
@@ -195,13 +195,13 @@ def _cf_times(path: Path, values: np.ndarray, units: str) -> list[_dt.datetime]:
     m = re.match(r'\s*(\w+?)s?\s+since\s+(\d{4})-(\d{1,2})-(\d{1,2})'
                  r'(?:[ T](\d{1,2}):(\d{2})(?::(\d{2})(?:\.\d*)?)?)?', units or '')
     if not m or m.group(1).lower() not in _UNIT_SECONDS:
-        raise HpcFoulError(f'{path}: time.units {units!r}: expected CF "<seconds|minutes|'
+        raise ConfigError(f'{path}: time.units {units!r}: expected CF "<seconds|minutes|'
                            'hours|days> since YYYY-MM-DD[ hh:mm:ss]"')
     scale = _UNIT_SECONDS[m.group(1).lower()]
     nums = [int(g) if g else 0 for g in m.groups()[1:]]
     origin = _dt.datetime(*nums[:3], nums[3], nums[4], nums[5], tzinfo=_dt.UTC)
     if not np.all(np.isfinite(values)):
-        raise HpcFoulError(f'{path}: time: values must be finite')
+        raise ConfigError(f'{path}: time: values must be finite')
     return [origin + _dt.timedelta(seconds=float(v) * scale) for v in values]
 
 
@@ -220,10 +220,10 @@ def _select_point(ds: _Dataset, data: np.ndarray, dims: tuple[str, ...], name: s
             idx = 0
         else:
             if want is None:
-                raise HpcFoulError(f'{ds.path}: {name} has {size} {label} points; give the '
+                raise ConfigError(f'{ds.path}: {name} has {size} {label} points; give the '
                                    f'airport {label} to pick the nearest one')
             if dim not in ds.variables:
-                raise HpcFoulError(f'{ds.path}: no coordinate variable {dim}')
+                raise ConfigError(f'{ds.path}: no coordinate variable {dim}')
             coords = ds.variables[dim][0]
             if label == 'longitude':
                 diff = (coords - want + 180.0) % 360.0 - 180.0
@@ -240,7 +240,7 @@ def _time_level(ds: _Dataset, name: str, latitude: float | None, longitude: floa
     data, dims, _ = ds.variables[name]
     data, dims = _select_point(ds, data, dims, name, latitude, longitude)
     if len(dims) != 2 or time_dim not in dims:
-        raise HpcFoulError(f'{ds.path}: {name}: expected dimensions ({time_dim}, level'
+        raise ConfigError(f'{ds.path}: {name}: expected dimensions ({time_dim}, level'
                            f'[, latitude, longitude]), got ({", ".join(dims)})')
     return data if dims[0] == time_dim else data.T
 
@@ -275,7 +275,7 @@ def read_profile_netcdf(path: str | Path, *,
     ds = _Dataset(p)
     bins = [v for v in dust_variables if v in ds.variables]
     if not bins:
-        raise HpcFoulError(f'{p}: none of the dust mixing-ratio variables '
+        raise ConfigError(f'{p}: none of the dust mixing-ratio variables '
                            f'{", ".join(dust_variables)} is in the file (available: '
                            f'{", ".join(ds.variables)})')
     tname = ds.find(_TIME_NAMES, 'time')
@@ -285,7 +285,7 @@ def read_profile_netcdf(path: str | Path, *,
     mix = sum(_time_level(ds, v, latitude, longitude, time_dim) for v in bins)
     hname = height_variable or ds.find(_HEIGHT_NAMES, 'height')
     if hname not in ds.variables:
-        raise HpcFoulError(f'{p}: no height variable {hname!r}')
+        raise ConfigError(f'{p}: no height variable {hname!r}')
     height = _time_level(ds, hname, latitude, longitude, time_dim)
     hunits = str(ds.variables[hname][2].get('units', 'm')).replace(' ', '')
     if 's**-2' in hunits or 's-2' in hunits or 's^-2' in hunits:
@@ -293,7 +293,7 @@ def read_profile_netcdf(path: str | Path, *,
     rname = density_variable or ds.find(_DENSITY_NAMES, 'air density', required=False)
     if rname is not None:
         if rname not in ds.variables:
-            raise HpcFoulError(f'{p}: no air density variable {rname!r}')
+            raise ConfigError(f'{p}: no air density variable {rname!r}')
         rho = _time_level(ds, rname, latitude, longitude, time_dim)
     else:
         pname = ds.find(_PRESSURE_NAMES, 'air density or pressure')
@@ -301,21 +301,21 @@ def read_profile_netcdf(path: str | Path, *,
         rho = (_time_level(ds, pname, latitude, longitude, time_dim)
                / (R_DRY_AIR * _time_level(ds, tk, latitude, longitude, time_dim)))
     if not (mix.shape == height.shape == rho.shape):
-        raise HpcFoulError(f'{p}: dust, height and density variables have different shapes '
+        raise ConfigError(f'{p}: dust, height and density variables have different shapes '
                            f'{mix.shape}, {height.shape}, {rho.shape}')
     for label, arr, low in (('dust mixing ratio', mix, 0.0), ('height', height, -1000.0),
                             ('air density', rho, 0.0)):
         if not np.all(np.isfinite(arr)) or np.any(arr < low):
-            raise HpcFoulError(f'{p}: {label}: values must be finite and >= {low:g} '
+            raise ConfigError(f'{p}: {label}: values must be finite and >= {low:g} '
                                '(missing values are not supported)')
     if mix.shape[0] != len(times):
-        raise HpcFoulError(f'{p}: {len(times)} time values but {mix.shape[0]} time steps')
+        raise ConfigError(f'{p}: {len(times)} time values but {mix.shape[0]} time steps')
     conc = rho * mix  # kg/m^3, (time, level)
     levels = np.mean(height, axis=0)
     order = np.argsort(levels)
     levels = levels[order]
     if np.any(np.diff(levels) <= 0):
-        raise HpcFoulError(f'{p}: {hname}: mean level heights are not distinct')
+        raise ConfigError(f'{p}: {hname}: mean level heights are not distinct')
     on_levels = np.empty_like(conc)
     for i in range(conc.shape[0]):
         o = np.argsort(height[i])
@@ -323,7 +323,7 @@ def read_profile_netcdf(path: str | Path, *,
     season_of = np.array([_MONTH_SEASON[t.month - 1] for t in times])
     absent = [SEASONS[s] for s in range(4) if not np.any(season_of == s)]
     if absent:
-        raise HpcFoulError(f'{p}: time: no time steps in {", ".join(absent)}; seasonal means '
+        raise ConfigError(f'{p}: time: no time steps in {", ".join(absent)}; seasonal means '
                            'need data in every season')
     table = np.stack([on_levels[season_of == s].mean(axis=0) for s in range(4)])
     keep = (levels > 0.0) & (levels < top_m)
