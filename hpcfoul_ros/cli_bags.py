@@ -151,7 +151,7 @@ def _topic_map(args: argparse.Namespace) -> dict[str, str]:
 
 def cmd_replay(args: argparse.Namespace) -> dict[str, Any]:
     from .cli import Context
-    from .core.streaming.state_store import load_state, save_state
+    from .core.streaming.state_store import StateEncoder, load_state, save_state
     from .core.streaming.tracker import TrackerConfig
 
     if args.season not in ('auto', *SEASONS):
@@ -174,9 +174,11 @@ def cmd_replay(args: argparse.Namespace) -> dict[str, Any]:
         if stored is not None:
             engine_id = stored.engine_id
     save = None
+    encoder = StateEncoder()  # checkpoints at every touchdown encode each flight once
     if args.state_file:
         def save(trk: Any, record: dict) -> None:
-            save_state(args.state_file, engine_id or 'engine_1', trk.to_dict(), record)
+            save_state(args.state_file, engine_id or 'engine_1', trk.to_dict(), record,
+                       encoder=encoder)
 
     tracker = replay_bag(args.bag, ctx, config, topic_map,
                          stored.tracker if stored is not None else None,
@@ -190,7 +192,7 @@ def cmd_replay(args: argparse.Namespace) -> dict[str, Any]:
         out['salvage'] = tracker.salvage.to_dict()
     if args.state_file:
         save_state(args.state_file, engine_id or 'engine_1', tracker.to_dict(),
-                   tracker.replay_record)
+                   tracker.replay_record, encoder=encoder)
         out['state_file'] = str(args.state_file)
         out['resumed'] = stored is not None
     if not args.json:

@@ -21,7 +21,7 @@ from std_srvs.srv import Trigger
 from .core.errors import HpcFoulError
 from .core.model_setup import ModelSetup
 from .core.streaming.health import combine, efficiency_health, input_health
-from .core.streaming.state_store import load_state, reset_state, save_state
+from .core.streaming.state_store import StateEncoder, load_state, reset_state, save_state
 from .core.streaming.tracker import EngineTracker
 from .core.units import MG_PER_KG
 from .node_output import StatePublisher, number_of, text_of
@@ -94,6 +94,7 @@ class EngineNode(Node):
         self.checkpoint_period_s: float = p['checkpoint_period_s']
         self.diagnostics_period_s: float = p['diagnostics_period_s']
         self._save_error: str | None = None
+        self._state_encoder = StateEncoder()  # each flight encoded once over the checkpoints
         self.outputs = StatePublisher(self, self.engine_id, p['record_output'])
         self.create_service(Trigger, '~/record_wash', self._on_record_wash)
         self.create_service(Trigger, '~/save_state', self._on_save_state)
@@ -106,7 +107,7 @@ class EngineNode(Node):
         try:
             prog = self.fusion.to_state() if self.fusion is not None else self.prognostics_info
             save_state(self.state_path, self.engine_id, self.tracker.to_dict(), self.replay_info,
-                       prog)
+                       prog, self._state_encoder)
         except HpcFoulError as err:
             self._save_error = str(err)
             self.get_logger().error(str(err), throttle_duration_sec=10.0)

@@ -13,7 +13,15 @@ with ``prognostics`` None; they are written back as version 2.
 
 ``sha256`` is the SHA-256 of the document's canonical JSON (sorted keys, compact,
 without the ``sha256`` key itself), so damage that still parses as JSON (a flipped
-digit) is refused too. Files written without it (older writers) still load.
+digit) is refused too. Files written without it (older writers) still load. The file
+text itself is the compact JSON of the document in the order above.
+
+Both texts are built by :class:`StateEncoder`, byte for byte what ``json.dumps`` gives.
+A writer that checkpoints one engine again and again (the node, ``hpcfoul replay
+--state-file``: at every touchdown) keeps one encoder, which encodes each record of
+``tracker.flights`` once and joins the cached pieces: a checkpoint costs the new flights
+plus a copy, a comparison and a hash of the whole text, not a re-encoding of the whole
+history (at an engine-year, 1,500 flights, that was O(N^2) in total).
 
 Writes are atomic: the new content goes to a temporary file in the same
 directory, is fsync'ed and renamed over the old file, then the directory is
@@ -35,15 +43,18 @@ from typing import Any
 
 from ..errors import StateFileError, StateFileOSError
 
-__all__ = ['READABLE_VERSIONS', 'STATE_FORMAT', 'STATE_VERSION', 'StoredState', 'load_state',
-           'reset_state',
-           'save_state']
+__all__ = ['READABLE_VERSIONS', 'STATE_FORMAT', 'STATE_VERSION', 'StateEncoder', 'StoredState',
+           'load_state', 'reset_state', 'save_state']
 
 STATE_FORMAT = 'hpcfoul_ros.state'
 STATE_VERSION = 2
 READABLE_VERSIONS = (1, 2)
 _KEYS = frozenset({'format', 'version', 'engine_id', 'saved_unix_ns', 'tracker', 'replay',
                    'prognostics', 'sha256'})
+_SEPARATORS = (',', ':')
+_SCALARS = (str, int, float, bool, type(None))
+#: The growing list of flat records whose pieces :class:`StateEncoder` caches.
+_RECORDS_PATH = ('tracker', 'flights')
 
 
 @dataclass(frozen=True)
@@ -72,11 +83,96 @@ def _fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
+def _dumps(value: Any, sort_keys: bool) -> str:
+    return json.dumps(value, allow_nan=True, sort_keys=sort_keys, separators=_SEPARATORS)
+
+
+class StateEncoder:
+    """Compact JSON of state documents, each flight record encoded once.
+
+    :meth:`encode` returns exactly ``json.dumps(doc, allow_nan=True, separators=(',',
+    ':'))`` and :meth:`canonical` the same with ``sort_keys=True``. The records of
+    ``doc['tracker']['flights']`` (flat mappings) are encoded once each, in both key
+    orders, and kept with a copy of the record; a later document reuses a piece while its
+    record still compares equal to that copy (a changed, removed or reordered record is
+    encoded again from there). "Equal" is Python's ``==``, value by value: a record whose
+    ``1`` was replaced by ``1.0`` or ``True`` would keep its old text; the tracker's records
+    are never changed after a touchdown, so this does not arise. One encoder per state
+    file writer; any document may be given to it (a cache miss only costs time).
+    """
+
+    def __init__(self) -> None:
+        self._records: list[dict[str, Any]] = []  # copies of the records encoded
+        self._plain: list[str] = []  # their JSON, keys in order
+        self._sorted: list[str] = []  # their JSON, keys sorted
+        self._synced: list[Any] | None = None  # the records list last brought into the cache
+        self._checked: list[Any] | None = None  # the same, trusted within document()
+
+    def encode(self, doc: dict[str, Any]) -> str:
+        """``json.dumps(doc, allow_nan=True, separators=(',', ':'))``."""
+        return self._value(doc, False, ())
+
+    def canonical(self, doc: dict[str, Any]) -> str:
+        """The same with sorted keys (what ``sha256`` is computed over)."""
+        return self._value(doc, True, ())
+
+    def digest(self, doc: dict[str, Any]) -> str:
+        """SHA-256 (hex) of :meth:`canonical` of ``doc`` without its ``sha256`` key."""
+        body = {k: v for k, v in doc.items() if k != 'sha256'}
+        return hashlib.sha256(self.canonical(body).encode('utf-8')).hexdigest()
+
+    def document(self, body: dict[str, Any]) -> tuple[str, str]:
+        """(:meth:`encode` of ``body`` with ``sha256`` = :meth:`digest` added last, digest).
+
+        The file text of a state document whose ``body`` has no ``sha256`` key yet; the
+        flight records are checked against the cache once for both texts.
+        """
+        self._synced = None
+        canonical = self.canonical(body)
+        digest = hashlib.sha256(canonical.encode('utf-8')).hexdigest()
+        self._checked = self._synced  # the records list just brought into the cache
+        try:
+            return self.encode({**body, 'sha256': digest}), digest
+        finally:
+            self._checked = self._synced = None
+
+    def _value(self, value: Any, sort_keys: bool, path: tuple[str, ...]) -> str:
+        depth = len(path)
+        if depth < len(_RECORDS_PATH) and path == _RECORDS_PATH[:depth] \
+                and type(value) is dict and all(type(k) is str for k in value):
+            items = sorted(value.items()) if sort_keys else value.items()
+            return '{' + ','.join(f'{_dumps(k, False)}:{self._value(v, sort_keys, (*path, k))}'
+                                  for k, v in items) + '}'
+        if path == _RECORDS_PATH and type(value) is list:
+            if value is self._checked or self._sync(value):
+                self._synced = value
+                return '[' + ','.join(self._sorted if sort_keys else self._plain) + ']'
+        return _dumps(value, sort_keys)
+
+    def _sync(self, records: list[Any]) -> bool:
+        """Bring the cache to ``records``; False (cache cleared) if one is not flat."""
+        done = self._records
+        n = len(done)
+        if len(records) < n or records[:n] != done:  # C-speed compare; rare mismatch
+            k = 0
+            while k < min(n, len(records)) and records[k] == done[k]:
+                k += 1
+            del done[k:], self._plain[k:], self._sorted[k:]
+        for rec in records[len(done):]:
+            if type(rec) is not dict or not all(
+                    type(k) is str and isinstance(v, _SCALARS) for k, v in rec.items()):
+                del done[:], self._plain[:], self._sorted[:]
+                return False  # not a list of flat records: encoded as a whole
+            plain, ordered = _dumps(rec, False), _dumps(rec, True)
+            done.append(dict(rec))
+            self._plain.append(plain)
+            self._sorted.append(ordered)
+        return True
+
+
 def _digest(doc: dict[str, Any]) -> str:
     """SHA-256 of the canonical JSON of ``doc`` without its ``sha256`` key."""
-    body = {k: v for k, v in doc.items() if k != 'sha256'}
-    text = json.dumps(body, allow_nan=True, sort_keys=True, separators=(',', ':'))
-    return hashlib.sha256(text.encode('utf-8')).hexdigest()
+    return StateEncoder().digest(doc)
 
 
 def _keep_backup(path: Path) -> None:
@@ -102,8 +198,15 @@ def _keep_backup(path: Path) -> None:
 
 def save_state(path: str | os.PathLike, engine_id: str, tracker: dict[str, Any],
                replay: dict[str, Any] | None = None,
-               prognostics: dict[str, Any] | None = None) -> Path:
+               prognostics: dict[str, Any] | None = None,
+               encoder: StateEncoder | None = None) -> Path:
     """Write the state file (version 2) atomically; the previous file is kept as ``.bak``.
+
+    Parameters
+    ----------
+    encoder : StateEncoder, optional
+        Kept by a writer that saves the same engine again and again (each checkpoint then
+        encodes only the new flights); the file is the same with or without it.
 
     Raises
     ------
@@ -116,9 +219,9 @@ def save_state(path: str | os.PathLike, engine_id: str, tracker: dict[str, Any],
     doc = {'format': STATE_FORMAT, 'version': STATE_VERSION, 'engine_id': str(engine_id),
            'saved_unix_ns': time.time_ns(), 'tracker': tracker, 'replay': replay,
            'prognostics': prognostics}
+    enc = encoder if encoder is not None else StateEncoder()
     try:
-        doc['sha256'] = _digest(doc)
-        text = json.dumps(doc, allow_nan=True, separators=(',', ':'))
+        text, _sum = enc.document(doc)
     except (TypeError, ValueError) as err:
         raise StateFileError(f'state file {p}: state is not serialisable ({err})') from err
     tmp = p.with_name(f'.{p.name}.{os.getpid()}.tmp')
