@@ -146,8 +146,16 @@ def cmd_fleet_wash(args: argparse.Namespace) -> dict[str, Any]:
         summary = {'cycles': tracker.model.state.cycles, 'eta_hpc': res.eta_hpc,
                    'delta_eta': res.delta_eta, 'd_overall': res.d_overall,
                    'flights_to_wash': None if math.isnan(ftw) else ftw}
-        # the wash makes a stored prognosis wrong: cleared with it (estimate again)
-        reg.set_state(args.serial, tracker.to_dict(), summary, keep_prognosis=False)
+        prognostics = prognosis = None
+        if row['prognostics'] is not None:  # the live estimate takes the wash as the node's
+            from .fleet.fusion import EngineFusion
+            fus = EngineFusion(ctx.engine, row['prognostics'], None, [])
+            fus.fusion.wash(tracker.config.wash_recovery_fraction)
+            prognostics, prognosis = fus.result(tracker.return_flight_dose_mg())
+        # else a stored prognosis (made before the wash) is wrong: cleared (estimate again)
+        reg.set_state(args.serial, tracker.to_dict(), summary, keep_prognosis=False,
+                      prognosis=prognosis, prognostics=prognostics,
+                      prognosis_source='fleet-wash')
     out = {'serial': args.serial, 'removed_mg': removed * MG_PER_KG, **summary}
     if not args.json:
         print(f'{args.serial!r}: washed at cycle {summary["cycles"]}, eta_HPC '
@@ -160,7 +168,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser('fleet-replay', parents=[common],
                        help="replay a fleet's bags on Dask into a registry and Parquet")
     p.set_defaults(func=cmd_fleet_replay)
-    p.add_argument('manifest', help='CSV engine_serial,bag[,airport][,aircraft]')
+    p.add_argument('manifest', help='CSV engine_serial,bag[,airport][,aircraft][,measurements]')
     p.add_argument('--out', required=True, help='output folder (flights.parquet, state files)')
     p.add_argument('--workers', type=int, default=2,
                    help='LocalCluster worker processes (default 2)')

@@ -22,12 +22,13 @@ from .core.errors import HpcFoulError, check_range
 __all__ = ['cmd_estimate', 'cmd_wash_plan', 'read_measurements', 'read_washes', 'register']
 
 
-def read_measurements(path: str | Path, n_doses: int) -> list[Any]:
+def read_measurements(path: str | Path, n_doses: int | None) -> list[Any]:
     """Rows ``cycle,delta_eta[,sigma]`` of a measurement CSV.
 
     A blank ``delta_eta`` is a gap (no measurement); cycles must increase and lie in
     1..``n_doses`` (a measurement after a flight the doses file does not have is
-    refused, naming the line).
+    refused, naming the line; ``n_doses`` None: no upper bound, as for a fleet engine
+    whose later flights are still to be replayed).
     """
     from .prognostics.history import Measurement
 
@@ -37,7 +38,7 @@ def read_measurements(path: str | Path, n_doses: int) -> list[Any]:
     prev = 0
     for line, rec in rows:
         cycle = _cycle(src, line, rec)
-        if cycle > n_doses:
+        if n_doses is not None and cycle > n_doses:
             raise HpcFoulError(f'{src}: line {line}: cycle {cycle} is after the last flight of '
                                f'the doses file ({n_doses} flights); valid range [1, {n_doses}]')
         if cycle <= prev:

@@ -1,6 +1,8 @@
-"""The fleet manifest: ``engine_serial,bag[,airport][,aircraft]`` (DESIGN.md s.10).
+"""The fleet manifest: ``engine_serial,bag[,airport][,aircraft][,measurements]`` (DESIGN.md s.10).
 
-One row per bag. Relative bag paths are taken relative to the manifest's folder.
+One row per bag. Relative bag and measurement paths are taken relative to the manifest's
+folder; ``measurements`` (an engine's measured ``delta_eta`` file, fused by
+:mod:`hpcfoul_ros.fleet.fusion`) may be on any of its rows, one file per engine.
 Each engine's bags are put in time order by their first message time (MCAP summary
 statistics; rosbag2 ``metadata.yaml`` ``starting_time`` when the files carry none);
 bags of equal start keep their manifest order. Engine serials are data: they are
@@ -47,6 +49,7 @@ class EngineJob:
 
     serial: str
     bags: list[BagEntry] = field(default_factory=list)
+    measurements: str | None = None  # absolute path of its measured delta_eta CSV
 
     @property
     def key(self) -> str:
@@ -126,7 +129,17 @@ def read_manifest(path: str | os.PathLike[str]) -> list[EngineJob]:
         airport = (rec.get('airport') or '').strip().upper() or None
         aircraft = (rec.get('aircraft') or '').strip() or None
         entry = BagEntry(resolved, line, bag_start_ns(resolved), airport, aircraft)
-        jobs.setdefault(serial, EngineJob(serial)).bags.append(entry)
+        job = jobs.setdefault(serial, EngineJob(serial))
+        job.bags.append(entry)
+        meas = (rec.get('measurements') or '').strip()
+        if meas:
+            mp = Path(meas)
+            mp = str((mp if mp.is_absolute() else base / mp).resolve())
+            if job.measurements not in (None, mp):
+                raise ConfigError(f'{mpath}: line {line}: measurements {meas!r}: engine '
+                                   f'{serial!r} already has the file {job.measurements!r} '
+                                   '(one measurement file per engine)')
+            job.measurements = mp
     for job in jobs.values():
         # stable: bags without a recorded start keep manifest order after the timed ones
         job.bags.sort(key=lambda b: (b.start_ns is None, b.start_ns or 0, b.line))

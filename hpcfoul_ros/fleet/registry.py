@@ -374,14 +374,17 @@ class Registry:
     def record_batch(self, serial: str, bags: list[tuple[str, str | None, dict[str, Any],
                                                          str | None, int | None]],
                      state: dict[str, Any] | None, replay: dict[str, Any] | None,
-                     summary: dict[str, Any] | None) -> None:
+                     summary: dict[str, Any] | None, *, prognosis: dict[str, Any] | None = None,
+                     prognostics: dict[str, Any] | None = None) -> None:
         """Record consecutive replayed bags of ``serial`` and its new state in one transaction.
 
         ``bags``: ``(path, digest, result, aircraft, bag_start_ns)`` in replay order, each
         ``result`` a :func:`hpcfoul_ros.fleet.task.replay_bag_task` result. A bag that
         succeeded adds its flights and its ``done`` mark; one that failed its ``failed``
         mark with the error. ``state``/``replay``/``summary``: the engine after the last
-        bag that succeeded (None: none did; the state is unchanged).
+        bag that succeeded (None: none did; the state is unchanged). ``prognosis``
+        (:meth:`set_prognosis`) and ``prognostics`` (the live estimate it comes from, at
+        the new state's cycles): stored with it, source ``fleet-replay``.
         """
         now = time.time_ns()
         with self.transaction() as conn:
@@ -410,6 +413,9 @@ class Registry:
                                     result.get('seconds'), now))
             if state is not None and summary is not None:
                 self._write_state(conn, serial, state, replay, summary)
+                if prognosis is not None:
+                    self._set_prognosis(conn, serial, prognosis, 'fleet-replay',
+                                        int(summary['cycles']), prognostics)
 
     def set_state(self, serial: str, state: dict[str, Any], summary: dict[str, Any], *,
                   prognosis: dict[str, Any] | None = None, keep_prognosis: bool = True,

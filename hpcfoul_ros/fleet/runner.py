@@ -196,14 +196,17 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
     own_client = client is None
     try:
         queues: dict[str, list[BagEntry]] = {}
-        states: dict[str, tuple[dict | None, dict | None]] = {}
+        states: dict[str, _EngineState] = {}
         by_serial = {job.serial: job for job in jobs}
+        measured = _read_measurements(jobs)
         for job in jobs:
             todo, skipped = _pending(job, registry)
             run.skipped += skipped
             queues[job.serial] = todo
-            row = registry.engine(job.serial)
-            states[job.serial] = (row['state'], row['replay']) if row else (None, None)
+            row = registry.engine(job.serial) or {}
+            states[job.serial] = _EngineState(row.get('state'), row.get('replay'),
+                                              row.get('prognostics'), int(row.get('cycles') or 0),
+                                              measured.get(job.serial))
         total = sum(len(q) for q in queues.values())
         from tqdm import tqdm
 
@@ -230,7 +233,8 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
                 'delta_eta': row.get('delta_eta'), 'flights_to_wash': row.get('flights_to_wash'),
                 'aircraft': row.get('aircraft'), 'bags': len(job.bags),
                 'failed_bags': [{'bag': b['path'], 'error': b['error']} for b in failures],
-                'state_file': str(_state_path(out_dir, job)) if row.get('state') else None}
+                'state_file': str(_state_path(out_dir, job)) if row.get('state') else None,
+                'prognosis': _prognosis(row), **states[job.serial].fusion_report()}
     finally:
         if own_client and client is not None:
             cluster = getattr(client, 'cluster', None)
@@ -259,8 +263,55 @@ def _sync_state_file(out_dir: Path, job: EngineJob, row: dict[str, Any]) -> None
         stored = load_state(path)
     except StateFileError:
         stored = None
-    if stored is None or stored.tracker != row['state'] or stored.replay != row['replay']:
-        save_state(path, job.serial, row['state'], row['replay'])
+    if stored is None or stored.tracker != row['state'] or stored.replay != row['replay'] \
+            or stored.prognostics != row['prognostics']:
+        save_state(path, job.serial, row['state'], row['replay'], row['prognostics'])
+
+
+def _prognosis(row: dict[str, Any]) -> dict[str, Any] | None:
+    """The registry row's prognosis (``fleet-replay --json``), or None."""
+    if row.get('prognosis_cycle') is None:
+        return None
+    return {'cycles_to_threshold': {'p05': row['flights_to_wash_p5'],
+                                    'p50': row['flights_to_wash_p50'],
+                                    'p95': row['flights_to_wash_p95']},
+            'exposure_multiplier': {'mean': row['exposure_multiplier'],
+                                    'sd': row['exposure_multiplier_sd']},
+            'cycle': row['prognosis_cycle'], 'source': row['prognosis_source']}
+
+
+@dataclass
+class _EngineState:
+    """What the client holds of one engine between its tasks."""
+
+    state: dict | None
+    replay: dict | None
+    prognostics: dict | None
+    cycles: int
+    measurements: list[tuple[int, float, float | None]] | None
+    rejected: list[str] = field(default_factory=list)
+    fusion_error: str | None = None
+
+    def fusion_arg(self) -> dict[str, Any] | None:
+        """The task's ``fusion`` argument: None when the engine has no estimate to keep."""
+        if self.measurements is None and self.prognostics is None:
+            return None
+        return {'prognostics': self.prognostics,
+                'measurements': [m for m in self.measurements or () if m[0] > self.cycles]}
+
+    def fusion_report(self) -> dict[str, Any]:
+        if self.measurements is None and self.prognostics is None:
+            return {}
+        return {'rejected_measurements': list(self.rejected), 'fusion_error': self.fusion_error}
+
+
+def _read_measurements(jobs: list[EngineJob]) -> dict[str, list[tuple[int, float, float | None]]]:
+    """Each engine's measurement file (``hpcfoul estimate``'s format), read once."""
+    from ..cli_prognostics import read_measurements
+
+    return {job.serial: [(m.cycle, m.delta_eta, m.sigma)
+                         for m in read_measurements(job.measurements, None)]
+            for job in jobs if job.measurements is not None}
 
 
 def _drive(client: Any, queues: dict[str, list[BagEntry]], states: dict[str, tuple],
@@ -281,9 +332,9 @@ def _drive(client: Any, queues: dict[str, list[BagEntry]], states: dict[str, tup
             return
         batch = queues[serial][:bags_per_task]
         del queues[serial][:bags_per_task]
-        state, replay = states[serial]
+        es = states[serial]
         fut = client.submit(replay_bags_task, config, [(b.path, b.airport) for b in batch],
-                            state, replay, pure=False,
+                            es.state, es.replay, es.fusion_arg(), pure=False,
                             key=f'fleet-{by_serial[serial].key}-{batch[0].line}-{time.time_ns()}')
         owner[fut.key] = (serial, batch)
         pending.add(fut)
@@ -301,12 +352,18 @@ def _drive(client: Any, queues: dict[str, list[BagEntry]], states: dict[str, tup
         t0 = time.perf_counter()
         items = [(b.path, (r.get('replay') or {}).get('digest') if r.get('ok') else None, r,
                   b.aircraft, b.start_ns) for b, r in zip(batch, out['bags'])]
+        es = states[serial]
+        prognostics = out.get('prognostics') or es.prognostics
         registry.record_batch(serial, items, out.get('state'), out.get('replay'),
-                              out.get('summary'))
+                              out.get('summary'), prognosis=out.get('prognosis'),
+                              prognostics=out.get('prognostics'))
+        es.rejected += out.get('rejected_measurements') or []
+        es.fusion_error = out.get('fusion_error') or es.fusion_error
         if out.get('state') is not None:
-            states[serial] = (out['state'], out['replay'])
+            es.state, es.replay, es.prognostics = out['state'], out['replay'], prognostics
+            es.cycles = int(out['summary']['cycles'])
             save_state(_state_path(out_dir, by_serial[serial]), serial, out['state'],
-                       out['replay'])
+                       out['replay'], prognostics)
         run.registry_seconds += time.perf_counter() - t0
         run.tasks += 1
         run.task_seconds += float(out.get('seconds') or 0.0)

@@ -65,6 +65,13 @@ def _finite(value: float) -> float | None:
     return None if math.isnan(value) else float(value)
 
 
+def _return_dose_mg(tracker: Any) -> float | None:
+    try:
+        return float(tracker.return_flight_dose_mg())
+    except HpcFoulError:
+        return None  # no season yet
+
+
 def replay_bag_task(config: dict[str, Any], bag: str, airport: str | None,
                     state: dict[str, Any] | None, replay: dict[str, Any] | None,
                     ) -> dict[str, Any]:
@@ -112,7 +119,8 @@ def replay_bag_task(config: dict[str, Any], bag: str, airport: str | None,
                    'rejected_samples': int(tracker.rejected_samples), 'gaps': int(tracker.gaps),
                    'samples': int(tracker.samples),
                    'skipped_samples': int(getattr(tracker, 'skipped_samples', 0)),
-                   'flights_to_wash': _finite(tracker.cycles_to_threshold())}
+                   'flights_to_wash': _finite(tracker.cycles_to_threshold()),
+                   'return_flight_dose_mg': _return_dose_mg(tracker)}
         out = {'ok': True, 'state': tracker.to_dict(), 'replay': tracker.replay_record,
                'flights': flights, 'summary': summary}
     except HpcFoulError as err:
@@ -124,24 +132,45 @@ def replay_bag_task(config: dict[str, Any], bag: str, airport: str | None,
 
 def replay_bags_task(config: dict[str, Any], bags: list[tuple[str, str | None]],
                      state: dict[str, Any] | None, replay: dict[str, Any] | None,
-                     ) -> dict[str, Any]:
+                     fusion: dict[str, Any] | None = None) -> dict[str, Any]:
     """:func:`replay_bag_task` for consecutive bags of one engine, in order.
 
-    A bag that fails leaves the state as it was for the next one. Returns ``bags`` (one
-    result per bag, without its ``state``), ``state``/``replay``/``summary`` after the
-    last bag that succeeded (None if none did), ``seconds``, ``cpu_seconds``,
-    ``rss_bytes``, ``pid``.
+    A bag that fails leaves the state as it was for the next one. ``fusion``: None, or
+    ``prognostics`` (the estimate so far, or None) and ``measurements`` (``[cycle,
+    delta_eta, sigma]`` rows) to keep the engine's live estimate
+    (:class:`hpcfoul_ros.fleet.fusion.EngineFusion`). Returns ``bags`` (one result per
+    bag, without its ``state``), ``state``/``replay``/``summary`` after the last bag that
+    succeeded (None if none did), with ``fusion``: ``prognostics`` and ``prognosis``
+    (None if no bag succeeded), ``rejected_measurements``, ``fusion_error``; and
+    ``seconds``, ``cpu_seconds``, ``rss_bytes``, ``pid``.
     """
     t0 = time.perf_counter()
     c0 = time.process_time()
     results = []
     summary = None
+    fus = fusion_error = None
+    if fusion is not None:
+        from .fusion import EngineFusion
+        try:
+            fus = EngineFusion(worker_context(config).engine, fusion.get('prognostics'), state,
+                               fusion.get('measurements') or [])
+        except HpcFoulError as err:
+            fusion_error = f'prognostics: {err}'
     for path, airport in bags:
         res = replay_bag_task(config, path, airport, state, replay)
         if res['ok']:
             state, replay, summary = res.pop('state'), res['replay'], res['summary']
+            if fus is not None:
+                fus.flights(res['flights'])
         results.append(res)
-    return {'bags': results, 'state': state if summary is not None else None,
-            'replay': replay if summary is not None else None, 'summary': summary,
-            'seconds': time.perf_counter() - t0, 'cpu_seconds': time.process_time() - c0,
-            'rss_bytes': _rss_bytes(), 'pid': os.getpid()}
+    out = {'bags': results, 'state': state if summary is not None else None,
+           'replay': replay if summary is not None else None, 'summary': summary}
+    if fusion is not None:
+        out.update(prognostics=None, prognosis=None, fusion_error=fusion_error,
+                   rejected_measurements=fus.rejected if fus is not None else [])
+        future = summary and summary.get('return_flight_dose_mg')
+        if fus is not None and future is not None:
+            out['prognostics'], out['prognosis'] = fus.result(future)
+    out.update(seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0,
+               rss_bytes=_rss_bytes(), pid=os.getpid())
+    return out

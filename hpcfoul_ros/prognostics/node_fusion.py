@@ -18,7 +18,8 @@ from ..core.errors import HpcFoulError, check_range
 from ..core.streaming.health import Assessment
 from ..core.streaming.residual_health import ResidualAlarm, validate_residual_alarm
 
-__all__ = ['FUSION_PARAMETERS', 'NodeFusion', 'validate_fusion_parameters']
+__all__ = ['FUSION_PARAMETERS', 'LIVE_SAMPLES', 'NodeFusion', 'live_fusion',
+           'validate_fusion_parameters']
 
 # name -> (default, description, read-only after start); merged into node_params.PARAMETERS.
 FUSION_PARAMETERS: dict[str, tuple[Any, str, bool]] = {
@@ -45,25 +46,41 @@ def validate_fusion_parameters(values: dict[str, Any]) -> ResidualAlarm:
                                                  values.get('residual_flights', 3)))
 
 
+#: Forecast samples of the live estimate's cycles_to_threshold quantiles.
+LIVE_SAMPLES = 300
+
+
+def live_fusion(params: dict[str, Any], engine: Any, stored: dict[str, Any] | None,
+                engine_state: Any) -> Any:
+    """The :class:`.fusion.LiveFusion` of ``params``: ``stored`` restored, or a new one.
+
+    A new estimate starts from ``engine_state`` (deposits and cycles of the tracker's
+    :class:`~hpcfoul_ros.core.drivers.model.EngineState`, or None: cycle 0).
+    ``params``: ``wash_threshold_delta_eta`` and the :data:`FUSION_PARAMETERS` values.
+    The node and ``fleet-replay`` (:mod:`hpcfoul_ros.fleet.fusion`) both use it.
+    """
+    from .engine_model import HpcFoulingPrognosticsModel, KernelAdapter
+    from .fusion import LiveFusion
+
+    alarm = validate_fusion_parameters(params)
+    model = HpcFoulingPrognosticsModel(
+        kernel=KernelAdapter(engine),
+        wash_threshold_delta_eta=params['wash_threshold_delta_eta'],
+        measurement_noise={'delta_eta': params['measured_delta_eta_sigma']})
+    if stored is not None:
+        return LiveFusion.from_dict(stored, model, alarm, samples=LIVE_SAMPLES)
+    fusion = LiveFusion(model, alarm, samples=LIVE_SAMPLES)
+    if engine_state is not None:
+        fusion.align(engine_state.stator_kg, engine_state.rotor_kg, engine_state.cycles)
+    return fusion
+
+
 class NodeFusion:
     """The live estimate of the node's engine (wraps :class:`.fusion.LiveFusion`)."""
 
     def __init__(self, params: dict[str, Any], engine: Any, stored: dict[str, Any] | None,
                  tracker: Any) -> None:
-        from .engine_model import HpcFoulingPrognosticsModel, KernelAdapter
-        from .fusion import LiveFusion
-
-        alarm = validate_fusion_parameters(params)
-        model = HpcFoulingPrognosticsModel(
-            kernel=KernelAdapter(engine),
-            wash_threshold_delta_eta=params['wash_threshold_delta_eta'],
-            measurement_noise={'delta_eta': params['measured_delta_eta_sigma']})
-        if stored is not None:
-            self.fusion = LiveFusion.from_dict(stored, model, alarm, samples=300)
-        else:
-            self.fusion = LiveFusion(model, alarm, samples=300)
-            st = tracker.model.state
-            self.fusion.align(st.stator_kg, st.rotor_kg, st.cycles)
+        self.fusion = live_fusion(params, engine, stored, tracker.model.state)
         self.rejected = 0
         self.last_rejection: str | None = None
         cyc = tracker.model.state.cycles

@@ -26,7 +26,7 @@ def make_bag(out: Path, airport: str, start: str, flights: int) -> Path:
 
 
 def write_manifest(path: Path, rows: list[dict[str, str]]) -> Path:
-    cols = ['engine_serial', 'bag'] + [c for c in ('airport', 'aircraft')
+    cols = ['engine_serial', 'bag'] + [c for c in ('airport', 'aircraft', 'measurements')
                                        if any(c in r for r in rows)]
     with path.open('w', newline='', encoding='utf-8') as fh:
         w = csv.DictWriter(fh, cols)

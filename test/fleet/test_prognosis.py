@@ -8,11 +8,12 @@ registry (no prognosis columns) is read as it is and migrated when written.
 from __future__ import annotations
 
 import json
+import math
 import sqlite3
 
 import pytest
 
-from hpcfoul_ros.core.errors import HpcFoulError
+from hpcfoul_ros.core.errors import ConfigError, HpcFoulError
 from hpcfoul_ros.fleet.manifest import read_manifest
 from hpcfoul_ros.fleet.registry import PROGNOSIS_COLUMNS, SCHEMA_VERSION, Registry
 from hpcfoul_ros.fleet.runner import run_fleet
@@ -147,3 +148,121 @@ def test_schema_1_registry_read_as_is_and_migrated_when_written(tmp_path, fleet_
     conn.close()
     with pytest.raises(HpcFoulError, match="schema version '3' is not one of the supported"):
         Registry(db)
+
+
+def _node_reference(flights, meas_rows):
+    """The node's way: one live fusion, predict at each flight, then its measurements."""
+    from hpcfoul_ros.fleet.fusion import fusion_params
+    from hpcfoul_ros.fleet.task import worker_context
+    from hpcfoul_ros.prognostics.node_fusion import live_fusion
+
+    f = live_fusion(fusion_params(), worker_context({}).engine, None, None)
+    by_cycle = {c: (z, s) for c, z, s in meas_rows}
+    for fl in flights:
+        f.flight(fl['dose_mg'])
+        if fl['cycle'] in by_cycle:
+            f.measurement(*by_cycle[fl['cycle']])
+    return f
+
+
+def test_fleet_replay_fuses_measurement_files_resumably(tmp_path, archive, client):
+    from hpcfoul_ros.cli import Context
+    from hpcfoul_ros.core.streaming.settings import TrackerConfig
+    from hpcfoul_ros.core.streaming.state_store import load_state
+    from hpcfoul_ros.core.streaming.tracker import EngineTracker
+    from hpcfoul_ros.fleet.manifest import serial_key
+    from hpcfoul_ros.fleet.task import replay_bag_task
+    from hpcfoul_ros.prognostics.node_fusion import NodeFusion
+
+    bags = [str(archive[f'rak{i}']) for i in range(3)]
+    state = replay = None
+    model_flights = []
+    for b in bags:  # the modelled trend, to make a measured one 1.5x as steep
+        res = replay_bag_task({}, b, None, state, replay)
+        state, replay = res['state'], res['replay']
+        model_flights += res['flights']
+    # cycle 3 not measured (a gap), cycle 5 with its own sigma
+    meas_rows = [(f['cycle'], f['delta_eta'] * 1.5, 5e-4 if f['cycle'] == 5 else None)
+                 for f in model_flights if f['cycle'] != 3]
+    mfile = tmp_path / 'M.csv'
+    mfile.write_text('cycle,delta_eta,sigma\n' + ''.join(
+        f'{c},{z!r},{"" if s is None else repr(s)}\n' for c, z, s in meas_rows))
+    serial = HOSTILE_SERIALS[1]
+
+    def fleet(name, n_bags, **kw):
+        rows = [{'engine_serial': serial, 'bag': b, 'measurements': str(mfile) if i == 0 else ''}
+                for i, b in enumerate(bags[:n_bags])]
+        m = write_manifest(tmp_path / f'{name}.csv', rows)
+        out = tmp_path / name
+        run = run_fleet(read_manifest(m), out, out / 'fleet.sqlite', {}, client=client,
+                        progress=False, **kw)
+        return run, out
+
+    run_fleet_split = fleet('split', 2, bags_per_task=1)  # kill-free resume: 2 bags, then 3
+    run, out = fleet('split', 3, bags_per_task=1)
+    assert run.replayed == 1 and run.skipped == 2 and run_fleet_split[0].replayed == 2
+    one, out1 = fleet('one', 3, bags_per_task=4)
+    ref = _node_reference(model_flights, meas_rows)
+    for o in (out, out1):
+        with Registry(o / 'fleet.sqlite', readonly=True) as reg:
+            row = reg.engine(serial)
+            flights = reg.flights(serial)
+        assert [f['dose_mg'] for f in flights] == [f['dose_mg'] for f in model_flights]
+        # the node's estimate (1e-12: the worker's BLAS runs one thread, sums in its order)
+        assert _close(row['prognostics'], ref.to_dict())
+        assert row['prognostics']['measurements'] == 5 and row['prognosis_cycle'] == 6
+        assert row['prognosis_source'] == 'fleet-replay'
+        st = load_state(o / 'engines' / f'{serial_key(serial)}.state.json')
+        assert st.version == 2 and st.prognostics == row['prognostics']
+        # the node continues this state file: its HPC efficiency keys are fleet-status's
+        ctx = Context(argparse_ns())
+        tracker = EngineTracker(ctx.engine, ctx.environments, ctx.profile, ctx.flow,
+                                TrackerConfig(), state=st.tracker)
+        params = {'wash_threshold_delta_eta': 0.0025, 'measured_delta_eta_sigma': 1e-3,
+                  'residual_sigma_limit': 3.0, 'residual_flights': 3}  # node defaults
+        node = dict(NodeFusion(params, ctx.engine, st.prognostics, tracker)
+                    .values(tracker.return_flight_dose_mg()))
+        assert (row['flights_to_wash_p5'], row['flights_to_wash_p50'],
+                row['flights_to_wash_p95']) == (node['cycles_to_threshold_p05'],
+                                                node['cycles_to_threshold_p50'],
+                                                node['cycles_to_threshold_p95'])
+        assert math.isclose(row['exposure_multiplier'], node['exposure_multiplier'],
+                            rel_tol=1e-12)
+        assert run.engines[serial]['rejected_measurements'] == []
+    assert one.engines[serial]['prognosis']['cycle'] == 6
+    # a wash moves the live estimate on (not cleared): the node's wash rule
+    res = hpcfoul('fleet-wash', '--db', str(out1 / 'fleet.sqlite'), '--serial', serial)
+    assert res.returncode == 0, res.stderr
+    with Registry(out1 / 'fleet.sqlite', readonly=True) as reg:
+        washed = reg.engine(serial)
+    ref.wash(1.0)
+    assert _close(washed['prognostics'], ref.to_dict())
+    assert washed['prognosis_source'] == 'fleet-wash'
+    assert washed['flights_to_wash_p50'] > row['flights_to_wash_p50']
+
+
+def _close(a, b) -> bool:
+    """Equal structure, numbers equal to 1e-12 relative (1e-300 absolute near zero)."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_close(a[k], b[k])
+                                                                     for k in a)
+    if isinstance(a, list):
+        return isinstance(b, list) and len(a) == len(b) and all(map(_close, a, b))
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-300)
+    return a == b
+
+
+def argparse_ns():
+    import argparse
+
+    from hpcfoul_ros.fleet.task import CONFIG_KEYS
+    return argparse.Namespace(**{k: None for k in CONFIG_KEYS})
+
+
+def test_manifest_two_measurement_files_for_one_engine_refused(tmp_path, archive):
+    m = write_manifest(tmp_path / 'm.csv', [
+        {'engine_serial': 'E', 'bag': str(archive['rak0']), 'measurements': 'a.csv'},
+        {'engine_serial': 'E', 'bag': str(archive['rak1']), 'measurements': 'b.csv'}])
+    with pytest.raises(ConfigError, match="line 3: measurements 'b.csv': engine 'E' already"):
+        read_manifest(m)
