@@ -83,8 +83,13 @@ def _fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
+_JSON = {flag: json.JSONEncoder(allow_nan=True, sort_keys=flag, separators=_SEPARATORS)
+         for flag in (False, True)}  # what json.dumps builds at each call with these options
+
+
 def _dumps(value: Any, sort_keys: bool) -> str:
-    return json.dumps(value, allow_nan=True, sort_keys=sort_keys, separators=_SEPARATORS)
+    """``json.dumps(value, allow_nan=True, sort_keys=sort_keys, separators=(',', ':'))``."""
+    return _JSON[sort_keys].encode(value)
 
 
 class StateEncoder:
@@ -110,11 +115,11 @@ class StateEncoder:
 
     def encode(self, doc: dict[str, Any]) -> str:
         """``json.dumps(doc, allow_nan=True, separators=(',', ':'))``."""
-        return self._value(doc, False, ())
+        return self._value(doc, False)
 
     def canonical(self, doc: dict[str, Any]) -> str:
         """The same with sorted keys (what ``sha256`` is computed over)."""
-        return self._value(doc, True, ())
+        return self._value(doc, True)
 
     def digest(self, doc: dict[str, Any]) -> str:
         """SHA-256 (hex) of :meth:`canonical` of ``doc`` without its ``sha256`` key."""
@@ -136,18 +141,26 @@ class StateEncoder:
         finally:
             self._checked = self._synced = None
 
-    def _value(self, value: Any, sort_keys: bool, path: tuple[str, ...]) -> str:
-        depth = len(path)
-        if depth < len(_RECORDS_PATH) and path == _RECORDS_PATH[:depth] \
-                and type(value) is dict and all(type(k) is str for k in value):
-            items = sorted(value.items()) if sort_keys else value.items()
-            return '{' + ','.join(f'{_dumps(k, False)}:{self._value(v, sort_keys, (*path, k))}'
-                                  for k, v in items) + '}'
-        if path == _RECORDS_PATH and type(value) is list:
-            if value is self._checked or self._sync(value):
-                self._synced = value
-                return '[' + ','.join(self._sorted if sort_keys else self._plain) + ']'
-        return _dumps(value, sort_keys)
+    def _value(self, value: Any, sort_keys: bool, depth: int = 0) -> str:
+        """JSON of ``value``, the mapping at ``_RECORDS_PATH[:depth]`` of the document."""
+        key = _RECORDS_PATH[depth]
+        if type(value) is not dict or key not in value or not all(
+                type(k) is str for k in value):
+            return _dumps(value, sort_keys)
+        inner = value[key]
+        if depth + 1 < len(_RECORDS_PATH):
+            text = self._value(inner, sort_keys, depth + 1)
+        elif type(inner) is list and (inner is self._checked or self._sync(inner)):
+            self._synced = inner
+            text = '[' + ','.join(self._sorted if sort_keys else self._plain) + ']'
+        else:
+            text = _dumps(inner, sort_keys)
+        # The mapping's own JSON around the piece: the keys before and after ``key``.
+        items = sorted(value.items()) if sort_keys else list(value.items())
+        i = [k for k, _v in items].index(key)
+        head = _dumps(dict(items[:i]), sort_keys)[:-1] + (',' if i else '')
+        tail = (',' if i + 1 < len(items) else '') + _dumps(dict(items[i + 1:]), sort_keys)[1:]
+        return f'{head}{_dumps(key, False)}:{text}{tail}'
 
     def _sync(self, records: list[Any]) -> bool:
         """Bring the cache to ``records``; False (cache cleared) if one is not flat."""
