@@ -11,10 +11,16 @@ with its own recordings. In the same run:
 - sequential: the per-bag task (:func:`hpcfoul_ros.fleet.task.replay_bag_task`, the
   single replay driver) for every bag of every engine in one process, no Dask:
   the baseline;
-- Dask, 1 worker and 2 workers (LocalCluster on 127.0.0.1, one thread each,
+- Dask, 1 worker and 2 workers (fleet-replay's LocalCluster,
+  :func:`hpcfoul_ros.fleet.runner.local_cluster`: 127.0.0.1, one thread each,
   processes): :func:`hpcfoul_ros.fleet.runner.run_fleet`, registry and Parquet
   included; the cluster's start-up is not timed, each worker's model configuration
   is loaded before the clock starts;
+- where 1 worker loses against sequential: the time inside the tasks (and the CPU
+  of the task's own thread against the in-process CPU) and outside them (setup,
+  Parquet + state-file sync, dispatch); and 1 worker with Dask's default worker
+  environment (``MALLOC_TRIM_THRESHOLD_=65536``, which fleet-replay unsets: it made
+  the same task cost +20-25 % CPU);
 - the cost the client pays per bag, which caps scaling: the Dask round trip of a
   no-op task (one in flight, as each engine's chain is) and the scheduler's cost per
   task (2,000 no-ops in flight), and the registry write per bag (one transaction +
@@ -80,11 +86,12 @@ def manifest_rows(bags: list[Path], engines: int, per_engine: int) -> list[dict[
     return rows
 
 
-def sequential(jobs: list[Any]) -> tuple[float, int]:
+def sequential(jobs: list[Any]) -> tuple[float, int, float]:
     from hpcfoul_ros.fleet.task import replay_bag_task, warm_up
 
     warm_up({})
     t = time.perf_counter()
+    c = time.process_time()
     flights = 0
     for job in jobs:
         state = replay = None
@@ -93,18 +100,30 @@ def sequential(jobs: list[Any]) -> tuple[float, int]:
             assert res['ok'], res
             state, replay = res['state'], res['replay']
             flights += len(res['flights'])
-    return time.perf_counter() - t, flights
+    return time.perf_counter() - t, flights, time.process_time() - c
 
 
-def dask_run(jobs: list[Any], workers: int, work: Path, bags_per_task: int) -> dict[str, Any]:
+def _dask_default_cluster(workers: int) -> Any:
+    """A LocalCluster with Dask's default worker environment (MALLOC_TRIM_THRESHOLD_ set)."""
+    from distributed import LocalCluster
+
+    from hpcfoul_ros.fleet.runner import LOOPBACK
+
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
+                        scheduler_port=0, dashboard_address=f'{LOOPBACK}:0', silence_logs=40)
+
+
+def dask_run(jobs: list[Any], workers: int, work: Path, bags_per_task: int,
+             dask_env: bool = False) -> dict[str, Any]:
     from distributed import Client
 
     from hpcfoul_ros.fleet.runner import local_cluster, run_fleet
     from hpcfoul_ros.fleet.task import warm_up
 
-    out = work / f'out_{workers}w'
+    out = work / f'out_{workers}w{"_dask_env" if dask_env else ""}'
     shutil.rmtree(out, ignore_errors=True)
-    with local_cluster(workers, 1) as cluster, Client(cluster) as client:  # fleet-replay's
+    cluster = _dask_default_cluster(workers) if dask_env else local_cluster(workers, 1)
+    with cluster, Client(cluster) as client:  # fleet-replay's, or Dask's default env
         client.run(warm_up, {})  # model configuration and imports before the clock
         warm = work / f'warm_{workers}w'  # the client's imports (pyarrow, tqdm ...) too
         shutil.rmtree(warm, ignore_errors=True)
@@ -116,7 +135,7 @@ def dask_run(jobs: list[Any], workers: int, work: Path, bags_per_task: int) -> d
                         bags_per_task=bags_per_task)
         wall = time.perf_counter() - t
         client_cpu = time.process_time() - c
-        overhead = scheduler_overhead(client) if workers == 1 else None
+        overhead = scheduler_overhead(client) if workers == 1 and not dask_env else None
     rss = {}
     for pid, seq in run.worker_rss.items():
         base = seq[1] if len(seq) > 1 else seq[0]
@@ -199,16 +218,18 @@ def main() -> int:
     n_bags = len(rows)
     print(f'{args.engines} engines x {args.bags} bags x {args.flights} flights = '
           f'{n_bags} bags; load average {load_before}', file=sys.stderr)
-    seq_s, flights = sequential(jobs)
+    seq_s, flights, seq_cpu = sequential(jobs)
     print(f'sequential: {seq_s:.2f} s', file=sys.stderr)
-    runs: dict[int, list[dict[str, Any]]] = {1: [], 2: []}
-    for rep in range(args.repeats):  # alternating, so a load change hits both alike
-        for w in (1, 2):
-            runs[w].append(dask_run(jobs, w, work, args.bags_per_task))
+    runs: dict[Any, list[dict[str, Any]]] = {1: [], 2: [], '1_dask_env': []}
+    for rep in range(args.repeats):  # alternating, so a load change hits all alike
+        for w in (1, 2, '1_dask_env'):
+            runs[w].append(dask_run(jobs, 1 if w == '1_dask_env' else w, work,
+                                    args.bags_per_task, dask_env=w == '1_dask_env'))
             print(f'dask {w} worker(s), run {rep + 1}: {runs[w][-1]["wall_s"]:.2f} s',
                   file=sys.stderr)
     one = min(runs[1], key=lambda d: d['wall_s'])
     two = min(runs[2], key=lambda d: d['wall_s'])
+    denv = min(runs['1_dask_env'], key=lambda d: d['wall_s'])
     one['overhead'] = runs[1][0]['overhead']
     assert one['run'].flights == two['run'].flights == flights
     import pyarrow.parquet as pq
@@ -221,6 +242,10 @@ def main() -> int:
     reg = registry_cost(work, sample, FLIGHTS_PER_YEAR)
     load_after = os.getloadavg()
     speedup = one['wall_s'] / two['wall_s']
+    # where 1 worker loses against the sequential in-process baseline
+    gap = one['wall_s'] - seq_s
+    in_tasks = one['run'].task_seconds - seq_s  # the same bags, timed inside the tasks
+    outside = one['wall_s'] - one['run'].task_seconds
     per_flight = one['run'].task_seconds / flights
     rss_flat = all(abs(r['growth']) <= RSS_TOLERANCE for d in (one, two)
                    for r in d['rss'].values() if r['tasks'] > 2)
@@ -232,6 +257,17 @@ def main() -> int:
         'speedup_2_vs_1': speedup, 'target_speedup': TARGET_SPEEDUP,
         'speedup_ok': speedup >= TARGET_SPEEDUP,
         'dask_1_worker_vs_sequential': seq_s / one['wall_s'],
+        'sequential_cpu_s': seq_cpu,
+        'gap_1_worker_vs_sequential_s': gap,
+        'gap_in_tasks_s': in_tasks, 'gap_outside_tasks_s': outside,
+        'gap_setup_s': one['run'].setup_seconds, 'gap_tail_s': one['run'].tail_seconds,
+        'gap_dispatch_s': outside - one['run'].setup_seconds - one['run'].tail_seconds,
+        'sequential_cpu_s_per_bag': seq_cpu / n_bags,
+        'worker_cpu_s_per_bag_1': one['run'].task_cpu_seconds / n_bags,
+        'task_thread_cpu_s_per_bag_1': one['run'].task_thread_cpu_seconds / n_bags,
+        'task_thread_cpu_s_per_bag_dask_env': denv['run'].task_thread_cpu_seconds / n_bags,
+        'dask_default_env_1_worker_s': denv['wall_s'],
+        'dask_default_env_worker_cpu_s_per_bag': denv['run'].task_cpu_seconds / n_bags,
         'worker_seconds_per_flight': per_flight,
         'worker_seconds_per_bag': one['run'].task_seconds / n_bags,
         'engine_year_s': per_flight * FLIGHTS_PER_YEAR,
@@ -255,6 +291,18 @@ def main() -> int:
     print(f'  speedup 2 vs 1 workers: {speedup:.2f}x (target >= {TARGET_SPEEDUP}x: '
           f'{"ok" if res["speedup_ok"] else "MISSED"}); 1 worker vs sequential: '
           f'{res["dask_1_worker_vs_sequential"]:.2f}x')
+    print(f'  1 worker - sequential = {gap:+.2f} s: inside the tasks {in_tasks:+.2f} s (CPU '
+          f'per bag: the task\'s thread {res["task_thread_cpu_s_per_bag_1"] * 1e3:.1f} ms, the '
+          f'worker process {res["worker_cpu_s_per_bag_1"] * 1e3:.1f} ms, vs '
+          f'{res["sequential_cpu_s_per_bag"] * 1e3:.1f} ms in-process), outside them '
+          f'{outside:+.2f} s (setup {res["gap_setup_s"]:.2f} s, Parquet + state-file sync '
+          f'{res["gap_tail_s"]:.2f} s, Dask dispatch + the last batch record + idle '
+          f'{res["gap_dispatch_s"]:.2f} s)')
+    print(f'  Dask\'s default worker env (MALLOC_TRIM_THRESHOLD_=65536, which fleet-replay\'s '
+          f'LocalCluster unsets): 1 worker {denv["wall_s"]:.2f} s, the task\'s thread CPU per '
+          f'bag {res["task_thread_cpu_s_per_bag_dask_env"] * 1e3:.1f} ms '
+          f'({res["task_thread_cpu_s_per_bag_dask_env"] / res["task_thread_cpu_s_per_bag_1"]:.2f}'
+          f'x ours)')
     print(f'  per flight on a worker {per_flight * 1e3:.1f} ms -> one engine-year '
           f'({FLIGHTS_PER_YEAR} flights) {res["engine_year_s"]:.1f} s')
     print(f'  per bag: worker {res["worker_seconds_per_bag"] * 1e3:.1f} ms, client registry + '

@@ -54,11 +54,14 @@ class FleetRun:
     registry_seconds: float = 0.0
     tasks: int = 0
     task_seconds: float = 0.0
-    task_cpu_seconds: float = 0.0
+    task_cpu_seconds: float = 0.0  # worker processes during the tasks (Dask threads too)
+    task_thread_cpu_seconds: float = 0.0  # the tasks' own threads
     worker_rss: dict[int, list[int]] = field(default_factory=dict)
     scheduler: str = ''
     workers: int = 0
     seconds: float = 0.0
+    setup_seconds: float = 0.0  # registry reads and pending checks before the first task
+    tail_seconds: float = 0.0  # Parquet, state-file sync and the per-engine report after
 
 
 #: Dask's nanny sets ``MALLOC_TRIM_THRESHOLD_=65536`` in its workers' environment (its
@@ -218,10 +221,12 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
         if client is not None:
             run.scheduler = client.scheduler.address
             run.workers = len(client.scheduler_info()['workers'])
+        run.setup_seconds = time.perf_counter() - t_start
         if total:
             _drive(client, queues, states, by_serial, config, out_dir, registry, run, bar,
                    bags_per_task, on_bag)
         bar.close()
+        t_tail = time.perf_counter()
         run.rows = write_flights_parquet(registry, list(by_serial), out_dir / 'flights.parquet')
         for job in jobs:
             row = registry.engine(job.serial) or {}
@@ -235,6 +240,7 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
                 'failed_bags': [{'bag': b['path'], 'error': b['error']} for b in failures],
                 'state_file': str(_state_path(out_dir, job)) if row.get('state') else None,
                 'prognosis': _prognosis(row), **states[job.serial].fusion_report()}
+        run.tail_seconds = time.perf_counter() - t_tail
     finally:
         if own_client and client is not None:
             cluster = getattr(client, 'cluster', None)
@@ -368,6 +374,7 @@ def _drive(client: Any, queues: dict[str, list[BagEntry]], states: dict[str, tup
         run.tasks += 1
         run.task_seconds += float(out.get('seconds') or 0.0)
         run.task_cpu_seconds += float(out.get('cpu_seconds') or 0.0)
+        run.task_thread_cpu_seconds += float(out.get('thread_cpu_seconds') or 0.0)
         if out.get('pid'):
             run.worker_rss.setdefault(int(out['pid']), []).append(int(out.get('rss_bytes') or 0))
         for b, r in zip(batch, out['bags']):

@@ -142,10 +142,12 @@ def replay_bags_task(config: dict[str, Any], bags: list[tuple[str, str | None]],
     bag, without its ``state``), ``state``/``replay``/``summary`` after the last bag that
     succeeded (None if none did), with ``fusion``: ``prognostics`` and ``prognosis``
     (None if no bag succeeded), ``rejected_measurements``, ``fusion_error``; and
-    ``seconds``, ``cpu_seconds``, ``rss_bytes``, ``pid``.
+    ``seconds``, ``cpu_seconds`` (the worker process: its Dask threads too),
+    ``thread_cpu_seconds`` (this task's thread), ``rss_bytes``, ``pid``.
     """
     t0 = time.perf_counter()
     c0 = time.process_time()
+    h0 = time.thread_time()
     results = []
     summary = None
     fus = fusion_error = None
@@ -172,5 +174,6 @@ def replay_bags_task(config: dict[str, Any], bags: list[tuple[str, str | None]],
         if fus is not None and future is not None:
             out['prognostics'], out['prognosis'] = fus.result(future)
     out.update(seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0,
-               rss_bytes=_rss_bytes(), pid=os.getpid())
+               thread_cpu_seconds=time.thread_time() - h0, rss_bytes=_rss_bytes(),
+               pid=os.getpid())
     return out
