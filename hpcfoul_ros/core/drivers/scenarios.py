@@ -396,6 +396,24 @@ def annualised(chain: ChainModel, dose_by_season_kg: Mapping[str, float],
         run['delta_eta'])
 
 
+_BISECTION_LEVELS = 6  # bisection steps of cycles_to_threshold per kernel call (63 points)
+
+
+def _bisection_points(lo: int, hi: int, levels: int) -> list[int]:
+    """Every midpoint the next ``levels`` bisection steps on ``(lo, hi)`` could visit."""
+    out: list[int] = []
+    spans = [(lo, hi)]
+    for _ in range(levels):
+        nxt = []
+        for a, b in spans:
+            if b - a > 1:
+                m = (a + b) // 2
+                out.append(m)
+                nxt += [(a, m), (m, b)]
+        spans = nxt
+    return out
+
+
 def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_kg: float,
                         threshold_delta_eta: float, max_cycles: int = 10_000_000) -> float:
     """Flights left until the loss ``-delta_eta`` reaches ``threshold_delta_eta``.
@@ -443,17 +461,31 @@ def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_kg: float,
     if dose_kg == 0.0 or -kern.delta_eta_inf < thr:
         return math.inf
     if kern.constants.path_independent:
-        if loss_after(np.array([max_cycles]))[0] < thr:
+        # Doubling, then bisection: the points either may visit next are evaluated in one
+        # kernel call (independent columns), then walked one at a time as before.
+        powers = [1 << j for j in range(max(1, max_cycles).bit_length() + 1)]
+        first = loss_after(np.array([max_cycles, *powers]))
+        if first[0] < thr:
             return math.inf
         lo, hi = 0, 1
-        while loss_after(np.array([hi]))[0] < thr:
+        for loss in first[1:]:
+            if loss >= thr:
+                break
             lo, hi = hi, hi * 2
+        else:
+            while loss_after(np.array([hi]))[0] < thr:
+                lo, hi = hi, hi * 2
         while hi - lo > 1:  # loss(lo) < thr <= loss(hi)
-            mid = (lo + hi) // 2
-            if loss_after(np.array([mid]))[0] >= thr:
-                hi = mid
-            else:
-                lo = mid
+            mids = _bisection_points(lo, hi, _BISECTION_LEVELS)
+            at = dict(zip(mids, loss_after(np.array(mids))))
+            for _ in range(_BISECTION_LEVELS):
+                if hi - lo <= 1:
+                    break
+                mid = (lo + hi) // 2
+                if at[mid] >= thr:
+                    hi = mid
+                else:
+                    lo = mid
         return float(hi)
     s, r = s0, r0
     c = np.empty(1)
