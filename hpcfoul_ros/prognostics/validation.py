@@ -22,7 +22,7 @@ from ..core.chain.environment import SEASONS
 from ..core.chain.kernel import ChainKernel
 from ..core.units import MG_PER_KG
 from .engine_model import HpcFoulingPrognosticsModel
-from .estimator import DEFAULT_PRIOR_LOG_SD, EngineEstimator
+from .estimator import DEFAULT_PRIOR_LOG_SD, Z90, EngineEstimator
 from .forecast import DEFAULT_DOSE_SCATTER_SD, forecast_cycles, quantiles
 from .synthetic import annual_mix_doses_mg, synthetic_engine
 
@@ -45,6 +45,11 @@ class EngineOutcome:
     @property
     def multiplier_error(self) -> float:
         return self.multiplier_mean / self.multiplier - 1.0
+
+    @property
+    def log_sd(self) -> float:
+        """sd of log m implied by the 90 % interval (exact for the UKF's lognormal) [-]."""
+        return (math.log(self.multiplier_p95) - math.log(self.multiplier_p05)) / (2 * Z90)
 
     @property
     def covered(self) -> bool:

@@ -21,6 +21,7 @@ would need. The forecast's calibration (truth inside P5-P95) is asserted instead
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -69,10 +70,17 @@ def test_issue_targets_100_engines(kind, wash):
     print(f'\n{kind} wash={wash}: multiplier within 15 %: {within}/100; 90 % interval '
           f'covers: {covered}/100; P50 within 10 %: {p50_ok}/{n_due} (not yet due), '
           f'P50 = 0 when due: {zero_ok}/{100 - n_due}; truth in P5-P95: {_in_band(res)}/100')
-    n_b, e_const, e_walk, sd_med = _bound_figures(p50_bound(
-        RAK, [o.multiplier for o in res], wash_cycle=200 if wash else None, wash_recovery=0.8))
+    bounds = p50_bound(RAK, [o.multiplier for o in res], wash_cycle=200 if wash else None,
+                       wash_recovery=0.8)
+    n_b, e_const, e_walk, sd_med = _bound_figures(bounds)
+    ratio = np.array([o.log_sd / b.log_sd_walk for o, b in zip(res, bounds, strict=True)])
+    z = np.array([math.log(o.multiplier_p05 * o.multiplier_p95) / 2 - math.log(o.multiplier)
+                  for o in res]) / np.array([o.log_sd for o in res])
     print(f'Cramer-Rao bound, same engines: median sd of log m {sd_med:.4f}; expected P50 '
-          f'within 10 %: {e_const:.1f}/{n_b} (constant m), {e_walk:.1f}/{n_b} (filters\' walk)')
+          f'within 10 %: {e_const:.1f}/{n_b} (constant m), {e_walk:.1f}/{n_b} (filters\' walk); '
+          f'posterior sd / walk bound: median {np.median(ratio):.3f}, below the bound for '
+          f'{int(np.sum(ratio < 1))}/100; rms of (log estimate - log truth) / sd: '
+          f'{math.sqrt(np.mean(z * z)):.3f}')
     assert within >= 90  # issue 11 item 6
     assert 80 <= covered <= 97  # issue 11 item 6
 
