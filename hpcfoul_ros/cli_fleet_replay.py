@@ -1,9 +1,11 @@
-"""``hpcfoul`` plugin: ``fleet-replay``, ``fleet-status``, ``fleet-wash`` (DESIGN.md s.10).
+"""``hpcfoul`` plugin: ``fleet-replay``, ``-status``, ``-wash``, ``-record`` (DESIGN.md s.10).
 
 ``fleet-replay`` backfills a fleet's bag archive on Dask (:mod:`hpcfoul_ros.fleet.runner`)
 into the fleet registry and ``DIR/flights.parquet``; ``fleet-status`` ranks the
 registry's engines by flights to wash; ``fleet-wash`` records a compressor wash of one
-engine in its registry state (the tracker's wash rule, ``wash_recovery_fraction``).
+engine in its registry state (the tracker's wash rule, ``wash_recovery_fraction``);
+``fleet-record`` records an engine's state file (a node's, with its prognostics
+estimate) in the registry (:mod:`hpcfoul_ros.fleet.record`).
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from typing import Any
 
 from .core.errors import HpcFoulError
 
-__all__ = ['cmd_fleet_replay', 'cmd_fleet_status', 'cmd_fleet_wash', 'register']
+__all__ = ['cmd_fleet_record', 'cmd_fleet_replay', 'cmd_fleet_status', 'cmd_fleet_wash',
+           'register']
 
 MAX_WORKERS = 1024
 MAX_THREADS = 64
@@ -163,6 +166,30 @@ def cmd_fleet_wash(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
+def cmd_fleet_record(args: argparse.Namespace) -> dict[str, Any]:
+    from .cli import Context
+    from .core.streaming.state_store import load_state
+    from .fleet.record import record_state_file
+    from .fleet.registry import Registry
+
+    stored = load_state(args.state_file)
+    if stored is None:
+        raise HpcFoulError(f'--state-file {args.state_file}: no such file')
+    ctx = Context(args)
+    with Registry(args.db) as reg:
+        out = record_state_file(reg, args.serial, stored, ctx, register=args.register)
+    if not args.json:
+        p = out['prognosis']
+        extra = '' if p is None else (
+            f'; prognosis P5 {_fmt(p["cycles_to_threshold"]["p05"], ".0f")}, P50 '
+            f'{_fmt(p["cycles_to_threshold"]["p50"], ".0f")}, P95 '
+            f'{_fmt(p["cycles_to_threshold"]["p95"], ".0f")} flights to wash (cycle '
+            f'{out["prognosis_cycle"]})')
+        print(f'{args.serial!r}: {"registered, " if out["registered"] else ""}'
+              f'{out["new_flights"]} new flight(s), now {out["cycles"]} cycles{extra}')
+    return out
+
+
 def register(sub: Any, common: argparse.ArgumentParser) -> None:
     """Add ``fleet-replay``, ``fleet-status`` and ``fleet-wash`` to the ``hpcfoul`` parser."""
     p = sub.add_parser('fleet-replay', parents=[common],
@@ -194,3 +221,13 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument('--at', help='wash time, ISO date-time UTC (recorded with the wash)')
     p.add_argument('--recovery', type=float, default=None,
                    help='fraction of the deposit removed (default the tracker setting)')
+
+    p = sub.add_parser('fleet-record', parents=[common],
+                       help="record an engine's state file (a node's) in the registry")
+    p.set_defaults(func=cmd_fleet_record)
+    p.add_argument('--db', required=True, help='fleet registry SQLite file')
+    p.add_argument('--serial', required=True, help='engine serial (verbatim)')
+    p.add_argument('--state-file', required=True,
+                   help="the engine's state file (node state_file, replay --state-file)")
+    p.add_argument('--register', action='store_true',
+                   help='add the engine if the registry does not hold it')

@@ -417,6 +417,34 @@ class Registry:
                     self._set_prognosis(conn, serial, prognosis, 'fleet-replay',
                                         int(summary['cycles']), prognostics)
 
+    def record_state(self, serial: str, expected_cycles: int, flights: list[dict[str, Any]],
+                     state: dict[str, Any], replay: dict[str, Any] | None,
+                     summary: dict[str, Any], *, prognosis: dict[str, Any] | None = None,
+                     prognostics: dict[str, Any] | None = None,
+                     prognosis_cycle: int | None = None) -> None:
+        """Record a state file's flights, state and prognosis of ``serial`` in one transaction.
+
+        ``expected_cycles``: the engine's cycles the ``flights`` continue (0 for a new
+        engine); refused if the registry moved meanwhile. The prognosis is stored with
+        source ``state file`` (:func:`hpcfoul_ros.fleet.record.record_state_file`).
+        """
+        with self.transaction() as conn:
+            self._ensure_engine(conn, serial)
+            row = conn.execute('SELECT cycles, aircraft FROM engines WHERE serial = ?',
+                               (serial,)).fetchone()
+            if int(row[0]) != int(expected_cycles):
+                raise HpcFoulError(f'--serial {serial!r}: the registry moved to cycle {row[0]} '
+                                   f'while the state file was read (at {expected_cycles})')
+            conn.executemany(
+                'INSERT INTO flights VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)',
+                [(serial, f['cycle'], f['dose_mg'], f['touchdown_ns'], f['eta_hpc'],
+                  f['delta_eta'], f.get('d_overall'), f.get('airport'), f.get('season'),
+                  row[1], None) for f in flights])
+            self._write_state(conn, serial, state, replay, summary)
+            if prognosis is not None:
+                self._set_prognosis(conn, serial, prognosis, 'state file', prognosis_cycle,
+                                    prognostics)
+
     def set_state(self, serial: str, state: dict[str, Any], summary: dict[str, Any], *,
                   prognosis: dict[str, Any] | None = None, keep_prognosis: bool = True,
                   prognosis_source: str = 'estimate',

@@ -266,3 +266,79 @@ def test_manifest_two_measurement_files_for_one_engine_refused(tmp_path, archive
         {'engine_serial': 'E', 'bag': str(archive['rak1']), 'measurements': 'b.csv'}])
     with pytest.raises(ConfigError, match="line 3: measurements 'b.csv': engine 'E' already"):
         read_manifest(m)
+
+
+def test_fleet_record_takes_a_node_state_file_with_its_estimate(tmp_path, archive, client):
+    """A node continued an engine (2 more flights, 2 measurements): its state file (v2)
+    goes into the registry with the flights it added and the estimate's P5/P50/P95."""
+    from hpcfoul_ros.cli import Context
+    from hpcfoul_ros.core.drivers.model import EngineState
+    from hpcfoul_ros.core.streaming.settings import TrackerConfig
+    from hpcfoul_ros.core.streaming.state_store import load_state, save_state
+    from hpcfoul_ros.core.streaming.tracker import EngineTracker
+    from hpcfoul_ros.fleet.fusion import fusion_params
+    from hpcfoul_ros.fleet.task import replay_bag_task
+    from hpcfoul_ros.prognostics.node_fusion import NodeFusion, live_fusion
+
+    serial = HOSTILE_SERIALS[3]
+    out = tmp_path / 'out'
+    db = out / 'fleet.sqlite'
+    m = write_manifest(tmp_path / 'm.csv', [{'engine_serial': serial,
+                                             'bag': str(archive['rak0'])}])
+    run_fleet(read_manifest(m), out, db, {}, client=client, progress=False)
+    with Registry(db, readonly=True) as reg:
+        base = reg.engine(serial)
+    assert base['cycles'] == 2
+    # the node: the next bag's flights, its live fusion with a measurement after each
+    res = replay_bag_task({}, str(archive['rak1']), None, base['state'], base['replay'])
+    ctx = Context(argparse_ns())
+    fus = live_fusion(fusion_params(), ctx.engine, None,
+                      EngineState.from_dict(base['state']['engine_state']))
+    for f in res['flights']:
+        fus.flight(f['dose_mg'])
+        fus.measurement(f['delta_eta'] * 1.5)
+    node_file = save_state(tmp_path / 'node.state.json', 'engine_1', res['state'], None,
+                           fus.to_dict())
+    got = json.loads(hpcfoul('fleet-record', '--db', str(db), '--serial', serial,
+                             '--state-file', str(node_file), '--json').stdout)
+    assert (got['registered'], got['new_flights'], got['cycles']) == (False, 2, 4)
+    st = load_state(node_file)
+    tracker = EngineTracker(ctx.engine, ctx.environments, ctx.profile, ctx.flow,
+                            TrackerConfig(), state=st.tracker)
+    params = dict(fusion_params())
+    node = dict(NodeFusion(params, ctx.engine, st.prognostics, tracker)
+                .values(tracker.return_flight_dose_mg()))
+    with Registry(db, readonly=True) as reg:
+        row = reg.engine(serial)
+        flights = reg.flights(serial)
+    assert row['cycles'] == 4 and row['prognosis_source'] == 'state file'
+    assert (row['flights_to_wash_p5'], row['flights_to_wash_p50'],
+            row['flights_to_wash_p95']) == (node['cycles_to_threshold_p05'],
+                                            node['cycles_to_threshold_p50'],
+                                            node['cycles_to_threshold_p95'])
+    assert row['exposure_multiplier'] == node['exposure_multiplier']
+    assert row['prognosis_cycle'] == 4 and _close(row['prognostics'], st.prognostics)
+    # the new flight rows: recomputed on the kernel = the bag replay's own rows (1e-12)
+    for f, want in zip(flights[2:], res['flights']):
+        for k in ('cycle', 'dose_mg', 'touchdown_ns', 'eta_hpc', 'delta_eta', 'd_overall'):
+            assert math.isclose(f[k], want[k], rel_tol=1e-12), k
+    # refused, nothing stored: a rewind, an unknown serial, another engine's history
+    first = save_state(tmp_path / 'old.state.json', 'engine_1', base['state'], None)
+    res_pek = replay_bag_task({}, str(archive['pek0']), 'PEK', None, None)
+    other = save_state(tmp_path / 'other.state.json', 'engine_1', res_pek['state'], None)
+    for argv, msg in (([serial, first], 'at cycle 2 in it but at cycle 4 in the registry'),
+                      (['ESN new', node_file], "'ESN new': no such engine"),
+                      ([serial + 'x', node_file], 'no such engine')):
+        r = hpcfoul('fleet-record', '--db', str(db), '--serial', argv[0], '--state-file',
+                    str(argv[1]))
+        assert r.returncode == 2 and msg in r.stderr, r.stderr
+    r = hpcfoul('fleet-record', '--db', str(db), '--serial', 'PEK x', '--state-file',
+                str(other), '--register', '--json')
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)['registered'] is True
+    r = hpcfoul('fleet-record', '--db', str(db), '--serial', 'PEK x', '--state-file',
+                str(node_file))  # cycle 4 >= 1, but not PEK x's history
+    assert r.returncode == 2 and 'does not continue' in r.stderr, r.stderr
+    with Registry(db, readonly=True) as reg:
+        assert reg.engine(serial)['cycles'] == 4 and len(reg.flights(serial)) == 4
+        assert len(reg.flights('PEK x')) == 1 and reg.engine('PEK x')['prognosis_cycle'] is None
