@@ -14,7 +14,10 @@ rewritten (:func:`hpcfoul_ros.core.streaming.state_store.save_state`, the format
 * workers need to read the bags, nothing else: the registry and ``DIR`` are written
   by the client only;
 * a bag that fails is recorded ``failed`` with its error, the engine goes on with its
-  next bag from the unchanged state, and the other engines are not touched.
+  next bag from the unchanged state, and the other engines are not touched;
+* an engine with a measurement file (or a live estimate in its registry state) has its
+  prognostics estimate advanced in its tasks (:mod:`hpcfoul_ros.fleet.fusion`) and
+  recorded with its state, in the same transaction.
 
 Engine serials never become paths: files are named by
 :func:`hpcfoul_ros.fleet.manifest.serial_key`.
