@@ -11,8 +11,10 @@ estimate) in the registry (:mod:`hpcfoul_ros.fleet.record`).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime as _dt
 import math
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +48,18 @@ def _check_scheduler(address: str | None) -> None:
     if not address.startswith(('tcp://', 'tls://', 'inproc://', 'ucx://')):
         raise HpcFoulError(f'--scheduler: {address!r} is not an address like '
                            'tcp://HOST:8786')
+
+
+@contextlib.contextmanager
+def _db_lock(db: str) -> Iterator[None]:
+    """Hold ``--db``'s run lock while writing: refused while a fleet-replay runs on it."""
+    from .fleet.runner import RunLock
+
+    lock = RunLock(Path(db), f'--db {db}', create=False)
+    try:
+        yield
+    finally:
+        lock.release()
 
 
 def _fmt(v: float | None, spec: str) -> str:
@@ -136,7 +150,7 @@ def cmd_fleet_wash(args: argparse.Namespace) -> dict[str, Any]:
             when = when.replace(tzinfo=_dt.UTC)
         stamp_ns = int(when.timestamp() * 1e9)
     ctx = Context(args)
-    with Registry(args.db) as reg:
+    with Registry(args.db) as reg, _db_lock(args.db):
         row = reg.engine(args.serial)
         if row is None or row['state'] is None:
             raise HpcFoulError(f'--serial: engine {args.serial!r} has no state in {args.db}')
@@ -176,7 +190,7 @@ def cmd_fleet_record(args: argparse.Namespace) -> dict[str, Any]:
     if stored is None:
         raise HpcFoulError(f'--state-file {args.state_file}: no such file')
     ctx = Context(args)
-    with Registry(args.db) as reg:
+    with Registry(args.db) as reg, _db_lock(args.db):
         out = record_state_file(reg, args.serial, stored, ctx, register=args.register)
     if not args.json:
         p = out['prognosis']

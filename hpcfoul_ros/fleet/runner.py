@@ -38,7 +38,8 @@ from ..core.errors import HpcFoulError
 from .manifest import BagEntry, EngineJob
 from .registry import Registry
 
-__all__ = ['FleetRun', 'LOOPBACK', 'NANNY_ENV_UNSET', 'local_cluster', 'run_fleet', 'start_client']
+__all__ = ['FleetRun', 'LOOPBACK', 'NANNY_ENV_UNSET', 'RunLock', 'local_cluster', 'run_fleet',
+           'start_client']
 
 #: A LocalCluster listens here only (DESIGN.md s.10; the machine's rule for test servers).
 LOOPBACK = '127.0.0.1'
@@ -113,8 +114,11 @@ def start_client(workers: int, threads_per_worker: int, scheduler: str | None,
     return Client(local_cluster(workers, threads_per_worker, local_directory))
 
 
-class _Lock:
+class RunLock:
     """Exclusive ``flock`` of a file held for the run: one fleet replay per ``--out`` and db.
+
+    ``fleet-record`` and ``fleet-wash`` hold the database's too while they write, so they
+    cannot change an engine under a running replay (whose next batch would overwrite it).
 
     ``flock`` locks are separate from SQLite's own (POSIX ``fcntl``) locks, and the kernel
     drops them when the process dies, so a kill -9 leaves no stale lock.
@@ -190,11 +194,11 @@ def run_fleet(jobs: list[EngineJob], out: str | os.PathLike[str],
         (out_dir / 'engines').mkdir(exist_ok=True)
     except OSError as err:
         raise HpcFoulError(f'--out {out_dir}: cannot create ({err.strerror or err})') from err
-    lock = _Lock(out_dir / '.fleet-replay.lock', f'--out {out_dir}', create=True)
+    lock = RunLock(out_dir / '.fleet-replay.lock', f'--out {out_dir}', create=True)
     run = FleetRun()
     registry = Registry(db)
     try:
-        db_lock = _Lock(Path(db), f'--db {db}', create=False)
+        db_lock = RunLock(Path(db), f'--db {db}', create=False)
     except HpcFoulError:
         registry.close()
         lock.release()

@@ -342,3 +342,26 @@ def test_fleet_record_takes_a_node_state_file_with_its_estimate(tmp_path, archiv
     with Registry(db, readonly=True) as reg:
         assert reg.engine(serial)['cycles'] == 4 and len(reg.flights(serial)) == 4
         assert len(reg.flights('PEK x')) == 1 and reg.engine('PEK x')['prognosis_cycle'] is None
+
+
+def test_record_and_wash_refused_while_a_fleet_replay_holds_the_db(tmp_path, fleet_db):
+    """A running replay's next batch would overwrite what they write: they wait their turn."""
+    import fcntl
+
+    from hpcfoul_ros.core.streaming.state_store import save_state
+
+    db = _copy(fleet_db, tmp_path / 'fleet.sqlite')
+    with Registry(db, readonly=True) as reg:
+        before = reg.status()
+        state = reg.engine('OTHER')['state']
+    sf = save_state(tmp_path / 's.state.json', 'engine_1', state, None)
+    with open(db, 'rb') as fh:  # what run_fleet holds for the whole run
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        for argv in (['fleet-wash', '--db', str(db), '--serial', 'OTHER'],
+                     ['fleet-record', '--db', str(db), '--serial', 'OTHER', '--state-file',
+                      str(sf)]):
+            r = hpcfoul(*argv)
+            assert r.returncode == 2 and 'another fleet-replay is running on it' in r.stderr
+    with Registry(db, readonly=True) as reg:
+        assert reg.status() == before
+    assert hpcfoul('fleet-wash', '--db', str(db), '--serial', 'OTHER').returncode == 0
