@@ -13,7 +13,7 @@ engine flying on at the current season's nominal dose times its multiplier.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -156,7 +156,7 @@ def _cycles_continuous(kernel: ChainKernel, s: np.ndarray, r: np.ndarray,
     return out
 
 
-def p50_bound(dose_by_season_mg: Mapping[str, float], multipliers: np.ndarray, *,
+def p50_bound(dose_by_season_mg: Mapping[str, float], multipliers: Sequence[float], *,
               n_flights: int = 400, noise_sd: float = 1e-3, wash_cycle: int | None = None,
               wash_recovery: float = 0.8, flights_per_year: int = 400,
               tolerance: float = 0.10, model: HpcFoulingPrognosticsModel | None = None,
@@ -176,6 +176,28 @@ def p50_bound(dose_by_season_mg: Mapping[str, float], multipliers: np.ndarray, *
     ``log_exposure`` process noise per flight after). Either sd times ``dcycles_dlog``
     is the sd of the flights forecast from an efficient estimate. ``walk=False`` skips
     the walk bound (N+1 kernel histories per engine; its fields are then NaN).
+
+    Parameters
+    ----------
+    dose_by_season_mg : mapping
+        Return-flight dose per season [mg] (edge unit, as :func:`validate`).
+    multipliers : array_like
+        Hidden exposure multiplier of each engine, in engine order [-].
+    n_flights, flights_per_year, wash_cycle, wash_recovery, noise_sd
+        As :func:`validate` [flights, flights, cycle, -, -].
+    tolerance : float
+        Relative band of the P50 target [-] (issue 11: 0.10).
+    model : HpcFoulingPrognosticsModel, optional
+        Threshold and ``log_exposure`` walk of the filters.
+    prior_log_sd : float
+        The filters' prior sd of log_exposure [-].
+    step : float
+        Finite-difference step in log m [-].
+
+    Returns
+    -------
+    list of P50Bound
+        One per engine.
 
     Notes
     -----

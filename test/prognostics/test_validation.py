@@ -6,8 +6,8 @@ mix (DESIGN.md s.4 doses, 100 flights per season), UKF and particle filter,
 without and with a mid-history wash (recovery 0.8 after flight 200). Targets
 (issue 11): multiplier within +-15 % for >= 90/100; the 90 % interval holds
 the truth for 80-97 of 100; cycles_to_threshold P50 within +-10 % of the
-noise-free hidden engine's. The full study runs with HPCFOUL_STRESS=1 (about
-half an hour); ``make test`` runs 12 engines of each filter at the same
+noise-free hidden engine's. The full study runs with HPCFOUL_STRESS=1 (15-30
+min for the four cases on 2 shared cores); ``make test`` runs 12 engines of each filter at the same
 settings with the targets' binomial 99 % lower bounds for 12 engines.
 
 The +-10 % P50 target is printed, not asserted: no estimator can meet it, and
@@ -16,7 +16,8 @@ Cramer-Rao bound on the sd of log m for each engine (Fisher information of the
 400 measurements at sigma 1e-3) and propagates it through d(flights to
 threshold)/d(log m) of the noise-free truth; the expected number of engines an
 efficient estimator puts within +-10 % is asserted to be below the 90 % a target
-would need. The forecast's calibration (truth inside P5-P95) is asserted instead.
+would need; the full study asserts that the filters' P50 counts reach what the
+bound allows. The forecast's calibration (truth inside P5-P95) is asserted instead.
 """
 
 from __future__ import annotations
@@ -83,6 +84,11 @@ def test_issue_targets_100_engines(kind, wash):
           f'{math.sqrt(np.mean(z * z)):.3f}')
     assert within >= 90  # issue 11 item 6
     assert 80 <= covered <= 97  # issue 11 item 6
+    # The P50 is as good as efficient estimation allows: no fewer engines within 10 %
+    # than the walk bound's expectation minus 3 sd of that count (a sum of Bernoullis).
+    due = [b for b in bounds if b.truth_cycles > 0]
+    spread = math.sqrt(sum(b.p_within_walk * (1 - b.p_within_walk) for b in due))
+    assert p50_ok >= e_walk - 3 * spread
 
 
 @pytest.mark.parametrize('kind', ['ukf', 'pf'])
