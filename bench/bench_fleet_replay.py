@@ -105,12 +105,15 @@ def sequential(jobs: list[Any]) -> tuple[float, int, float]:
 
 def _dask_default_cluster(workers: int) -> Any:
     """A LocalCluster with Dask's default worker environment (MALLOC_TRIM_THRESHOLD_ set)."""
+    import dask
     from distributed import LocalCluster
 
-    from hpcfoul_ros.fleet.runner import LOOPBACK
+    from hpcfoul_ros.fleet.runner import LOOPBACK, WORKER_PRELOAD
 
-    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
-                        scheduler_port=0, dashboard_address=f'{LOOPBACK}:0', silence_logs=40)
+    with dask.config.set({'distributed.worker.preload': [WORKER_PRELOAD]}):  # as ours
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            host=LOOPBACK, scheduler_port=0, dashboard_address=f'{LOOPBACK}:0',
+                            silence_logs=40)
 
 
 def dask_run(jobs: list[Any], workers: int, work: Path, bags_per_task: int,

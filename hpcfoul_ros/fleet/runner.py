@@ -38,8 +38,8 @@ from ..core.errors import HpcFoulError
 from .manifest import BagEntry, EngineJob
 from .registry import Registry
 
-__all__ = ['FleetRun', 'LOOPBACK', 'NANNY_ENV_UNSET', 'RunLock', 'local_cluster', 'run_fleet',
-           'start_client']
+__all__ = ['FleetRun', 'LOOPBACK', 'NANNY_ENV_UNSET', 'RunLock', 'WORKER_PRELOAD', 'local_cluster',
+           'run_fleet', 'start_client']
 
 #: A LocalCluster listens here only (DESIGN.md s.10; the machine's rule for test servers).
 LOOPBACK = '127.0.0.1'
@@ -76,6 +76,9 @@ class FleetRun:
 #: default (dynamic) thresholds, as in a sequential ``hpcfoul replay``.
 NANNY_ENV_UNSET = ('MALLOC_TRIM_THRESHOLD_',)
 
+#: Preloaded by the LocalCluster's workers (:mod:`hpcfoul_ros.fleet.worker_setup`).
+WORKER_PRELOAD = 'hpcfoul_ros.fleet.worker_setup'
+
 
 def local_cluster(workers: int, threads_per_worker: int,
                   local_directory: str | os.PathLike[str] | None = None) -> Any:
@@ -83,13 +86,16 @@ def local_cluster(workers: int, threads_per_worker: int,
 
     Every socket (scheduler, its HTTP endpoint, nannies, workers) listens on
     :data:`LOOPBACK`, on a free port; workers keep their scratch files in
-    ``local_directory``; :data:`NANNY_ENV_UNSET` is not set in the workers.
+    ``local_directory``; :data:`NANNY_ENV_UNSET` is not set in the workers, which
+    preload :data:`WORKER_PRELOAD` (no harmless heartbeat traceback when they close).
     """
     import dask
     from distributed import LocalCluster
 
     unset = {f'distributed.nanny.pre-spawn-environ.{k}': None for k in NANNY_ENV_UNSET}
-    with dask.config.set(unset):
+    # the shutdown heartbeat race: hpcfoul_ros.fleet.worker_setup
+    preload = {'distributed.worker.preload': [WORKER_PRELOAD]}
+    with dask.config.set({**unset, **preload}):
         return LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker,
                             processes=True, host=LOOPBACK, scheduler_port=0,
                             dashboard_address=f'{LOOPBACK}:0', silence_logs=40,

@@ -219,3 +219,33 @@ def test_local_cluster_workers_keep_glibc_malloc_defaults(client):
     envs = client.run(os.environ.get, 'MALLOC_TRIM_THRESHOLD_')
     assert len(envs) == 2
     assert set(envs.values()) == {os.environ.get('MALLOC_TRIM_THRESHOLD_')}
+
+
+def _heartbeat_filter_on_worker(dask_worker):
+    import logging
+
+    from distributed.core import Status
+
+    from hpcfoul_ros.fleet.worker_setup import HEARTBEAT_MESSAGE, ClosingHeartbeatFilter
+
+    mine = [f for f in logging.getLogger('distributed.worker').filters
+            if isinstance(f, ClosingHeartbeatFilter) and f.worker is dask_worker]
+
+    def passes(status, msg=HEARTBEAT_MESSAGE):
+        stub = type('W', (), {'status': status})()
+        rec = logging.LogRecord('distributed.worker', logging.ERROR, __file__, 1, msg, (), None)
+        return ClosingHeartbeatFilter(stub).filter(rec)
+
+    return {'installed': len(mine) == 1, 'running': passes(Status.running),
+            'closing': passes(Status.closing), 'closed': passes(Status.closed),
+            'other_closing': passes(Status.closing, 'Unexpected exception during heartbeat.')}
+
+
+def test_local_cluster_workers_drop_only_the_closing_heartbeat_error(client):
+    """Dask's Worker.close closes its connection pool under a heartbeat still in flight; the
+    CommClosedError traceback it logs then is dropped, the same error while running is not."""
+    got = client.run(_heartbeat_filter_on_worker)
+    assert len(got) == 2
+    for v in got.values():
+        assert v == {'installed': True, 'running': True, 'closing': False, 'closed': False,
+                     'other_closing': True}
