@@ -56,10 +56,11 @@ def document(rng: random.Random, flights: list) -> dict:
             'prognostics': rng.choice([None, {'mean': [0.1, math.nan], 'n': 2}])}
 
 
+@pytest.mark.parametrize('cache', [True, False])
 @pytest.mark.parametrize('seed', range(40))
-def test_reused_encoder_gives_the_documented_bytes(seed):
+def test_reused_encoder_gives_the_documented_bytes(seed, cache):
     rng = random.Random(seed)
-    enc = StateEncoder()
+    enc = StateEncoder(cache)
     flights: list = []
     for step in range(40):
         op = rng.random()

@@ -103,10 +103,13 @@ class StateEncoder:
     encoded again from there). "Equal" is Python's ``==``, value by value: a record whose
     ``1`` was replaced by ``1.0`` or ``True`` would keep its old text; the tracker's records
     are never changed after a touchdown, so this does not arise. One encoder per state
-    file writer; any document may be given to it (a cache miss only costs time).
+    file writer; any document may be given to it (a cache miss only costs time). With
+    ``cache=False`` (a single save, a load's check) the flight list is encoded whole,
+    which is faster once.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, cache: bool = True) -> None:
+        self.cache = cache  # False: one document, nothing kept (one json call per text)
         self._records: list[dict[str, Any]] = []  # copies of the records encoded
         self._plain: list[str] = []  # their JSON, keys in order
         self._sorted: list[str] = []  # their JSON, keys sorted
@@ -164,6 +167,8 @@ class StateEncoder:
 
     def _sync(self, records: list[Any]) -> bool:
         """Bring the cache to ``records``; False (cache cleared) if one is not flat."""
+        if not self.cache:
+            return False
         done = self._records
         n = len(done)
         if len(records) < n or records[:n] != done:  # C-speed compare; rare mismatch
@@ -185,7 +190,7 @@ class StateEncoder:
 
 def _digest(doc: dict[str, Any]) -> str:
     """SHA-256 of the canonical JSON of ``doc`` without its ``sha256`` key."""
-    return StateEncoder().digest(doc)
+    return StateEncoder(cache=False).digest(doc)
 
 
 def _keep_backup(path: Path) -> None:
@@ -232,7 +237,7 @@ def save_state(path: str | os.PathLike, engine_id: str, tracker: dict[str, Any],
     doc = {'format': STATE_FORMAT, 'version': STATE_VERSION, 'engine_id': str(engine_id),
            'saved_unix_ns': time.time_ns(), 'tracker': tracker, 'replay': replay,
            'prognostics': prognostics}
-    enc = encoder if encoder is not None else StateEncoder()
+    enc = encoder if encoder is not None else StateEncoder(cache=False)
     try:
         text, _sum = enc.document(doc)
     except (TypeError, ValueError) as err:
