@@ -38,89 +38,10 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import HpcFoulError
+from .schema import PROGNOSIS_COLUMNS, READABLE_VERSIONS, SCHEMA_VERSION, create_or_migrate
 
 __all__ = ['PROGNOSIS_COLUMNS', 'READABLE_VERSIONS', 'SCHEMA_VERSION', 'STATUS_COLUMNS',
            'Registry']
-
-SCHEMA_VERSION = 2
-#: Versions this code opens (older ones are migrated when opened for writing).
-READABLE_VERSIONS = ('1', '2')
-
-#: Columns of ``engines`` added by schema version 2 (the prognostics estimate).
-PROGNOSIS_COLUMNS = (('flights_to_wash_p50', 'REAL'), ('exposure_multiplier', 'REAL'),
-                     ('exposure_multiplier_sd', 'REAL'), ('prognosis_cycle', 'INTEGER'),
-                     ('prognosis_source', 'TEXT'), ('prognosis_unix_ns', 'INTEGER'),
-                     ('prognostics_json', 'TEXT'))
-
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE IF NOT EXISTS engines (
-    serial TEXT PRIMARY KEY,
-    aircraft TEXT,
-    state_json TEXT,
-    replay_json TEXT,
-    cycles INTEGER NOT NULL DEFAULT 0,
-    eta_hpc REAL,
-    delta_eta REAL,
-    d_overall REAL,
-    flights_to_wash REAL,
-    flights_to_wash_p5 REAL,
-    flights_to_wash_p95 REAL,
-    last_touchdown_ns INTEGER,
-    updated_unix_ns INTEGER NOT NULL,
-    flights_to_wash_p50 REAL,
-    exposure_multiplier REAL,
-    exposure_multiplier_sd REAL,
-    prognosis_cycle INTEGER,
-    prognosis_source TEXT,
-    prognosis_unix_ns INTEGER,
-    prognostics_json TEXT
-);
-CREATE TABLE IF NOT EXISTS flights (
-    serial TEXT NOT NULL REFERENCES engines(serial),
-    cycle INTEGER NOT NULL,
-    dose_mg REAL NOT NULL,
-    touchdown_ns INTEGER NOT NULL,
-    eta_hpc REAL NOT NULL,
-    delta_eta REAL NOT NULL,
-    d_overall REAL,
-    airport TEXT,
-    season TEXT,
-    aircraft TEXT,
-    bag TEXT,
-    PRIMARY KEY (serial, cycle)
-);
-CREATE TABLE IF NOT EXISTS bags (
-    serial TEXT NOT NULL REFERENCES engines(serial),
-    path TEXT NOT NULL,
-    digest TEXT,
-    status TEXT NOT NULL CHECK (status IN ('done', 'failed')),
-    error TEXT,
-    flights INTEGER NOT NULL DEFAULT 0,
-    rejected_samples INTEGER,
-    skipped_samples INTEGER,
-    seconds REAL,
-    finished_unix_ns INTEGER NOT NULL,
-    PRIMARY KEY (serial, path)
-);
-CREATE TABLE IF NOT EXISTS washes (
-    serial TEXT NOT NULL REFERENCES engines(serial),
-    seq INTEGER NOT NULL,
-    cycle INTEGER NOT NULL,
-    stamp_ns INTEGER,
-    recovery_fraction REAL,
-    removed_mg REAL,
-    PRIMARY KEY (serial, seq)
-);
-CREATE TABLE IF NOT EXISTS installs (
-    serial TEXT NOT NULL REFERENCES engines(serial),
-    aircraft TEXT NOT NULL,
-    from_cycle INTEGER NOT NULL,
-    from_ns INTEGER,
-    recorded_unix_ns INTEGER NOT NULL,
-    PRIMARY KEY (serial, from_cycle, aircraft)
-);
-"""
 
 #: ``fleet-status`` columns, in order.
 STATUS_COLUMNS = ('serial', 'aircraft', 'cycles', 'eta_hpc', 'delta_eta', 'flights_to_wash',
@@ -182,25 +103,7 @@ class Registry:
                                f'of the supported {", ".join(READABLE_VERSIONS)}')
 
     def _create_or_migrate(self) -> None:
-        """Create the schema, or bring a version 1 registry to version 2 (one transaction)."""
-        self.conn.executescript('BEGIN IMMEDIATE;' + _SCHEMA)
-        try:
-            row = self.conn.execute("SELECT value FROM meta WHERE key='schema_version'"
-                                    ).fetchone()
-            if row is None:
-                self.conn.execute("INSERT INTO meta VALUES ('schema_version', ?)",
-                                  (str(SCHEMA_VERSION),))
-            elif row[0] == '1':
-                have = {r[1] for r in self.conn.execute('PRAGMA table_info(engines)')}
-                for name, kind in PROGNOSIS_COLUMNS:
-                    if name not in have:
-                        self.conn.execute(f'ALTER TABLE engines ADD COLUMN {name} {kind}')
-                self.conn.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'",
-                                  (str(SCHEMA_VERSION),))
-        except BaseException:
-            self.conn.execute('ROLLBACK')
-            raise
-        self.conn.execute('COMMIT')
+        create_or_migrate(self.conn)
 
     # ------------------------------------------------------------ plumbing
     def close(self) -> None:
