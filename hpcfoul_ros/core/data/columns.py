@@ -1,0 +1,245 @@
+"""Columns of a recorded-flight file as arrays: numbers, strings, booleans, time stamps.
+
+The cell rules of :mod:`hpcfoul_ros.core.data.trajectory` (docs/design.md s.9): a column
+is a list of strings (CSV; an empty cell, ``nan``, ``null`` or ``None`` is a missing
+value), a numpy array (Parquet) or a list with ``None`` for nulls. Missing numbers are
+NaN, missing stamps -1; a cell that is not a number, boolean or stamp is refused with one
+line naming the column and the row. Epoch stamps are checked against plausible dates
+(:func:`epoch_unit`); ISO stamps go through the one ISO-8601 parser
+(:mod:`hpcfoul_ros.core.isotime`).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import HpcFoulError
+from ..isotime import parse_iso_ns
+
+__all__ = [
+    'PLAUSIBLE_EPOCH_S',
+    'TIME_UNITS',
+    'boolean_column',
+    'epoch_unit',
+    'number_column',
+    'stamp_column',
+    'string_column',
+]
+
+#: Time units of a stamp column -> ns per unit (``iso``: ISO-8601 text).
+TIME_UNITS: dict[str, float | str] = {
+    'iso': 'iso', 'epoch_s': 1e9, 'epoch_ms': 1e6, 'epoch_us': 1e3, 'epoch_ns': 1.0}
+_TRUE = frozenset({'1', 'true', 't', 'yes', 'y'})
+_FALSE = frozenset({'0', 'false', 'f', 'no', 'n'})
+_NULLS = frozenset({'', 'nan', 'NaN', 'null', 'NULL', 'None'})
+
+
+def _missing(v: Any) -> bool:
+    if v is None:
+        return True
+    if isinstance(v, str):
+        return v.strip() in _NULLS
+    return isinstance(v, float) and math.isnan(v)
+
+
+def number_column(name: str, values: Any) -> np.ndarray:
+    """Float array of a numeric column, NaN for missing cells; refuse non-numbers."""
+    if isinstance(values, np.ndarray) and values.dtype.kind in 'fiub':
+        return values.astype(float)
+    try:  # fast path: every cell a number (or 'nan')
+        return np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        pass
+    out = np.empty(len(values))
+    for i, v in enumerate(values):
+        if _missing(v):
+            out[i] = np.nan
+            continue
+        try:
+            out[i] = float(v)
+        except (TypeError, ValueError):
+            raise HpcFoulError(f'column {name}: row {i + 1}: {str(v)[:40]!r} is not a '
+                               'number') from None
+    return out
+
+
+def string_column(values: Any) -> list[str]:
+    if isinstance(values, list) and all(type(v) is str for v in values):  # ~6x faster
+        nulls = _NULLS
+        return ['' if t in nulls else t for t in [v.strip() for v in values]]
+    out = []
+    for v in values:
+        if isinstance(v, str):
+            text = v.strip()
+            out.append('' if text in _NULLS else text)
+        else:
+            out.append('' if _missing(v) else str(v).strip())
+    return out
+
+
+def boolean_column(name: str, values: Any) -> np.ndarray:
+    """1.0 / 0.0 / NaN of an on-ground discrete (true/false, 1/0, yes/no)."""
+    if isinstance(values, np.ndarray) and values.dtype.kind in 'fiub':
+        arr = values.astype(float)
+        bad = np.isfinite(arr) & (arr != 0.0) & (arr != 1.0)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise HpcFoulError(f'column {name}: row {i + 1}: {arr[i]!r} is not 0/1 or true/false')
+        return arr
+    out = np.empty(len(values))
+    for i, v in enumerate(values):
+        if _missing(v):
+            out[i] = np.nan
+            continue
+        text = str(v).strip().lower()
+        if text in _TRUE:
+            out[i] = 1.0
+        elif text in _FALSE:
+            out[i] = 0.0
+        else:
+            try:
+                out[i] = {1.0: 1.0, 0.0: 0.0}[float(text)]
+            except (ValueError, KeyError):
+                raise HpcFoulError(f'column {name}: row {i + 1}: {str(v)[:40]!r} is not '
+                                   '0/1 or true/false') from None
+    return out
+
+
+def _iso_ns(name: str, i: int, text: str) -> int:
+    return parse_iso_ns(text, f'column {name}: row {i + 1}')
+
+
+def _iso_utc_fast(strs: list[str]) -> np.ndarray | None:
+    """numpy's parse of ISO stamps that all carry the same UTC suffix (``Z``, ``+00:00``)
+    or none; None when they do not (the row-by-row parse then handles or names them)."""
+    if not strs or not all(strs):
+        return None
+    first = strs[0]
+    suffix = '+00:00' if first.endswith('+00:00') else 'Z' if first.endswith('Z') else ''
+    n = len(suffix)
+    if n:
+        if not all(x.endswith(suffix) for x in strs):
+            return None
+        body = [x[:-n] for x in strs]
+    else:
+        body = strs
+    if any(('+' in x[10:]) or ('-' in x[10:]) or ('Z' in x[10:]) for x in body):
+        return None
+    import warnings
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter('error')
+            arr = np.array(body, dtype='datetime64[ns]')
+    except (ValueError, Warning):
+        return None
+    return arr.astype(np.int64)
+
+
+def stamp_column(name: str, values: Any, unit: str) -> np.ndarray:
+    """int64 stamps [ns]; missing cells -> -1 (dropped later).
+
+    ``unit``: ``iso``, ``epoch_s``/``_ms``/``_us``/``_ns``, or ``adsb`` (ISO strings, or
+    epoch seconds/milliseconds by magnitude, see the module notes).
+    """
+    if isinstance(values, np.ndarray) and values.dtype.kind == 'M':
+        ns = values.astype('datetime64[ns]').astype(np.int64)
+        return np.where(np.isnat(values), -1, ns)
+    if isinstance(values, np.ndarray) and values.dtype.kind in 'fiu':
+        nums, strs = values.astype(float), None
+    else:
+        strs = string_column(values)
+        if unit == 'iso':
+            nums = None
+        else:
+            nums = np.full(len(strs), np.nan)
+            for i, s in enumerate(strs):
+                if not s:
+                    continue
+                try:
+                    nums[i] = float(s)
+                except ValueError:
+                    if unit != 'adsb':
+                        raise HpcFoulError(f'column {name}: row {i + 1}: {s[:40]!r} is not '
+                                           f'a number ({unit})') from None
+                    nums = None
+                    break
+    if nums is None:
+        if strs is None:
+            raise HpcFoulError(f'column {name}: numbers, but the unit is iso')
+        fast = _iso_utc_fast(strs)
+        if fast is not None:
+            return fast
+        return np.array([_iso_ns(name, i, s) if s else -1 for i, s in enumerate(strs)],
+                        dtype=np.int64)
+    ok = np.isfinite(nums)
+    if np.any(nums[ok] < 0):
+        raise HpcFoulError(f'column {name}: negative epoch time (before 1970-01-01)')
+    if unit == 'adsb':
+        unit = epoch_unit(name, nums[ok])
+    factor = float(TIME_UNITS[unit])  # type: ignore[index]
+    _check_dates(name, unit, nums[ok])
+    out = np.full(nums.size, -1, dtype=np.int64)
+    v = nums[ok]
+    if factor >= 1.0 and np.all(v == np.floor(v)):  # whole numbers: exact integer ns
+        out[ok] = v.astype(np.int64) * int(factor)
+    else:
+        out[ok] = np.rint(v * factor).astype(np.int64)
+    return out
+
+
+#: Plausible stamps of a recorded flight [s since the epoch]: 1995-01-01 .. 2100-01-01.
+PLAUSIBLE_EPOCH_S = (788_918_400.0, 4_102_444_800.0)
+_EPOCH_FACTORS = (('epoch_s', 1.0), ('epoch_ms', 1e3), ('epoch_us', 1e6), ('epoch_ns', 1e9))
+
+
+def _date(seconds: float) -> str:
+    if not -6e10 < seconds < 2.5e11:
+        return f'{seconds:.3g} s after 1970'
+    when = _dt.datetime(1970, 1, 1, tzinfo=_dt.UTC) + _dt.timedelta(seconds=seconds)
+    return when.strftime('%Y-%m-%dT%H:%M:%SZ')
+
+
+def epoch_unit(name: str, values: np.ndarray) -> str:
+    """The epoch unit (``epoch_s``/``_ms``/``_us``/``_ns``) putting ``values`` in 1995-2100.
+
+    The four plausible ranges are disjoint (each is 1000 times the previous and spans a
+    factor 5.2), so at most one unit fits; none fitting, or values fitting different
+    units, is refused with one line giving the evidence.
+    """
+    v = np.asarray(values, float)
+    if v.size == 0:
+        return 'epoch_s'
+    lo, hi = PLAUSIBLE_EPOCH_S
+    fits = [(u, f) for u, f in _EPOCH_FACTORS if np.all((v >= lo * f) & (v <= hi * f))]
+    if fits:
+        return fits[0][0]
+    per_row = {u for u, f in _EPOCH_FACTORS for x in (v.min(), v.max())
+               if lo * f <= x <= hi * f}
+    if len(per_row) > 1:
+        raise HpcFoulError(f'column {name}: mixes epoch units ({" and ".join(sorted(per_row))}'
+                           f' between {v.min():.0f} and {v.max():.0f})')
+    raise HpcFoulError(f'column {name}: epoch numbers {v.min():.0f}..{v.max():.0f} are no '
+                       'plausible date (1995-2100) in seconds, milliseconds, microseconds or '
+                       'nanoseconds')
+
+
+def _check_dates(name: str, unit: str, values: np.ndarray) -> None:
+    """Refuse stamps that the given epoch unit puts outside 1995-2100 (one line)."""
+    if values.size == 0:
+        return
+    factor = dict(_EPOCH_FACTORS)[unit]
+    lo, hi = PLAUSIBLE_EPOCH_S
+    first, last = float(values.min()) / factor, float(values.max()) / factor
+    if first < lo or last > hi:
+        hint = ''
+        try:
+            hint = f'; the numbers fit {epoch_unit(name, values)}'
+        except HpcFoulError:
+            pass
+        raise HpcFoulError(f'column {name}: as {unit} the stamps run {_date(first)} .. '
+                           f'{_date(last)}, outside 1995-2100{hint}')
