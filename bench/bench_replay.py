@@ -1,34 +1,46 @@
 #!/usr/bin/env python3
-"""Messages per second of the offline and node bag replay vs rosbags' raw iteration.
+"""Messages per second of the offline and node bag replay vs rosbags' raw iteration and vs
+a baseline tree, all in one run.
 
-Issues 6 (item 4), 10 (item 2) and 13 (item 1). On a one-engine-year bag at 1 Hz
-(1,500 Marrakech return flights from ``hpcfoul make-bag``, 14 M messages), in the same
-run:
+Issues 6 (item 4), 10 (item 2), 13 (item 1) and 22 (item 1: the replay no slower after
+the streaming rules moved into ``core/streaming/rules.py``). On a one-engine-year bag at
+1 Hz (1,500 Marrakech return flights from ``hpcfoul make-bag``, 14 M messages), in the
+same run:
 
 - raw: rosbags ``AnyReader`` over every connection of the bag, each message
   deserialised (``reader.deserialize``): the floor any Python bag consumer pays;
 - per-sample: :func:`hpcfoul_ros.bag.iter_bag_samples` through
   :meth:`EngineTracker.submit` one message at a time (the live node's path; Layer 1
   buffered and evaluated per flight by the one vectorised dose-rate function);
+- submit: the same samples read into blocks of 200,000 first, only the
+  :meth:`EngineTracker.submit` calls timed (the tracker's own cost, without bag decoding);
 - columnar: :func:`hpcfoul_ros.bag.columns.iter_bag_columns` chunks through
   :meth:`EngineTracker.submit_chunk` (same numbers, checked here: cycles, rejected
   samples and the doses to 1e-12);
 - replay: the ``hpcfoul replay BAG`` command path in-process (bag identity digest, the
   full framing check, decoding, Layers 1-4, the JSON summary), i.e. all layers;
 - node: ``fouling_node -p bag:=BAG`` as a subprocess (rclpy, diagnostics published as it
-  goes, state file), on a 10-flight and the 1,500-flight bag. Its rate is the
-  differential (messages_big - messages_small) / (wall_big - wall_small), so process
+  goes, state file), on a 10-flight and the 1,500-flight bag, this tree only. Its rate is
+  the differential (messages_big - messages_small) / (wall_big - wall_small), so process
   start-up and the 0.5 s latch wait cancel;
 - RSS: the node and ``hpcfoul replay --state-file`` (both checkpoint the state file at
   every touchdown) are followed while they run: RSS (/proc VmRSS) once the state shows
   cycle 10, at the end (steady state) and the peak (VmHWM).
 
+Baseline: ``--baseline REV`` (default ``764902d~1``, the tree just before
+``core/streaming/rules.py``) is extracted with ``git archive`` into a temporary directory
+(:mod:`baseline_tree`). The raw, per-sample, submit, columnar and replay paths run in a
+fresh process per tree and repeat, interleaved (now, baseline, now, baseline, ...,
+``--repeat N`` pairs); the best time of each is kept and the ratio now/baseline of the
+rates printed per path. Both trees must give the same cycles, rejections, gaps, samples
+and flight doses (to 1e-12).
+
 Samples = bag messages on the input topics (one message is one sample of one signal);
 every path sees the same messages. Bags are generated once into ``--work-dir`` and reused
 while their parameters match.
 
-Usage: ``python bench/bench_replay.py [--quick] [--no-node]``; the last line of stdout is
-one JSON object.
+Usage: ``python bench/bench_replay.py [--quick] [--no-node] [--repeat N] [--baseline REV]``;
+the last line of stdout is one JSON object.
 """
 
 from __future__ import annotations
@@ -36,6 +48,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import itertools
 import json
 import os
 import subprocess
@@ -122,6 +135,26 @@ def per_sample_replay(bag: Path) -> tuple[Any, int, float]:
     return tracker, n, time.perf_counter() - t
 
 
+def submit_only(bag: Path, block: int = 200_000) -> tuple[Any, int, float]:
+    """``EngineTracker.submit`` alone: samples read ``block`` at a time, only the calls
+    (and the final flush) timed; (tracker, messages, seconds)."""
+    from hpcfoul_ros.bag import iter_bag_samples
+
+    tracker = _tracker()
+    submit = tracker.submit
+    samples = iter_bag_samples(bag)
+    n, seconds = 0, 0.0
+    while rows := list(itertools.islice(samples, block)):
+        t = time.perf_counter()
+        for topic, stamp, value in rows:
+            submit(topic, stamp, value)
+        seconds += time.perf_counter() - t
+        n += len(rows)
+    t = time.perf_counter()
+    tracker.to_dict()
+    return tracker, n, seconds + time.perf_counter() - t
+
+
 def columnar_replay(bag: Path) -> tuple[Any, int, float]:
     """Chunks of columns through ``EngineTracker.submit_chunk``; (tracker, messages, s)."""
     from hpcfoul_ros.bag.columns import iter_bag_columns
@@ -137,15 +170,21 @@ def columnar_replay(bag: Path) -> tuple[Any, int, float]:
     return tracker, n, time.perf_counter() - t
 
 
-def same_numbers(a: Any, b: Any) -> bool:
-    """Cycles, rejections, gaps equal and every flight dose equal to 1e-12 (issue 13)."""
-    da, db = a.to_dict(), b.to_dict()
-    if (da['engine_state']['cycles'], da['rejected_samples'], da['gaps'], da['samples']) != \
-            (db['engine_state']['cycles'], db['rejected_samples'], db['gaps'], db['samples']):
+def numbers(tracker: Any) -> dict[str, Any]:
+    """What two runs must agree on: counters and every flight dose [mg]."""
+    d = tracker.to_dict()
+    return {'cycles': d['engine_state']['cycles'], 'rejected': d['rejected_samples'],
+            'gaps': d['gaps'], 'samples': d['samples'],
+            'doses_mg': [f['dose_mg'] for f in d['flights']] + [d['flight_dose_mg']]}
+
+
+def same_numbers(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Cycles, rejections, gaps, samples equal and every flight dose equal to 1e-12
+    (issue 13); ``a`` and ``b`` are :func:`numbers` results."""
+    if any(a[k] != b[k] for k in ('cycles', 'rejected', 'gaps', 'samples')) or \
+            len(a['doses_mg']) != len(b['doses_mg']):
         return False
-    pairs = [(f['dose_mg'], g['dose_mg']) for f, g in zip(da['flights'], db['flights'])]
-    pairs.append((da['flight_dose_mg'], db['flight_dose_mg']))
-    return all(abs(x - y) <= 1e-12 * abs(x) for x, y in pairs)
+    return all(abs(x - y) <= 1e-12 * abs(x) for x, y in zip(a['doses_mg'], b['doses_mg']))
 
 
 def offline_replay(bag: Path) -> tuple[dict[str, Any], float]:
@@ -264,10 +303,84 @@ def _find_cycles(data: Any) -> int | None:
     return None
 
 
+PATHS = ('raw', 'per_sample', 'submit', 'columnar', 'replay')
+
+
+def child(bag: Path, paths: list[str]) -> dict[str, Any]:
+    """One measurement process (``--child``): the given paths on the tree on PYTHONPATH."""
+    import hpcfoul_ros
+
+    res: dict[str, Any] = {'tree': str(Path(hpcfoul_ros.__file__).parents[1])}
+    ref = None
+    for name in paths:
+        if name == 'raw':
+            n, t = raw_iteration(bag)
+        elif name == 'replay':
+            out, t = offline_replay(bag)
+            n = int(out['bag']['message_count'])
+            res['replay_cycles'] = out['cycles']
+            res['replay_rejected_samples'] = out.get('rejected_samples')
+        else:
+            run = {'per_sample': per_sample_replay, 'submit': submit_only,
+                   'columnar': columnar_replay}[name]
+            tracker, n, t = run(bag)
+            got = numbers(tracker)
+            del tracker
+            if ref is None:
+                ref = res['numbers'] = got
+            res.setdefault('consistent', True)
+            res['consistent'] = res['consistent'] and same_numbers(ref, got)
+        res[name] = {'seconds': t, 'messages': n}
+    return res
+
+
+def compare(big: Path, repeat: int, baseline_rev: str | None) -> dict[str, Any]:
+    """The in-process paths in fresh processes, interleaved now / baseline, best kept."""
+    import shutil
+
+    from baseline_tree import ROOT, commit_of, extract_tree, run_json
+
+    script = str(Path(__file__).resolve())
+    trees = {'now': ROOT}
+    tmp = None
+    if baseline_rev:
+        tmp = Path(tempfile.mkdtemp(prefix='bench-replay-'))
+        trees['baseline'] = extract_tree(baseline_rev, tmp / 'baseline')
+    runs: dict[str, list[dict[str, Any]]] = {k: [] for k in trees}
+    try:
+        for r in range(repeat):
+            for name, tree in trees.items():
+                paths = [p for p in PATHS if p != 'raw' or name == 'now']
+                t = time.perf_counter()
+                runs[name].append(run_json(tree, [script, '--child', str(big),
+                                                  '--paths', ','.join(paths)]))
+                print(f'  repeat {r + 1}/{repeat} {name}: {time.perf_counter() - t:.1f} s, '
+                      f'load {os.getloadavg()[0]:.2f}', file=sys.stderr)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    res: dict[str, Any] = {}
+    for name, rs in runs.items():
+        best = {p: min(x[p]['seconds'] for x in rs) for p in PATHS if p in rs[0]}
+        msgs = {p: rs[0][p]['messages'] for p in best}
+        res[name] = {'seconds': best, 'messages': msgs,
+                     'rate': {p: msgs[p] / best[p] for p in best},
+                     'numbers': rs[0]['numbers'],
+                     'consistent': all(x['consistent'] and same_numbers(rs[0]['numbers'],
+                                                                        x['numbers'])
+                                       for x in rs),
+                     'replay_cycles': rs[0]['replay_cycles'],
+                     'replay_rejected_samples': rs[0]['replay_rejected_samples']}
+    if baseline_rev:
+        res['baseline']['rev'] = baseline_rev
+        res['baseline']['commit'] = commit_of(baseline_rev)
+    return res
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     ap.add_argument('--quick', action='store_true',
-                    help='short run (< 30 s): 20-flight bag, node on 2 and 6 flights')
+                    help='short run: 20-flight bag, node on 2 and 6 flights')
     ap.add_argument('--flights', type=int, help='flights in the big bag (default 1500)')
     ap.add_argument('--small-flights', type=int,
                     help='flights of the small node run (RSS and rate reference; default 10, '
@@ -280,10 +393,18 @@ def main(argv: list[str] | None = None) -> int:
                                                                         '31')),
                     help='ROS_DOMAIN_ID of the node runs (default 31)')
     ap.add_argument('--no-node', action='store_true', help='skip the fouling_node runs')
-    ap.add_argument('--repeats', type=int, default=None,
-                    help='alternating repeats of the in-process paths, best kept (default 2, '
-                         'quick 3)')
+    ap.add_argument('--repeat', '--repeats', dest='repeat', type=int, default=None,
+                    help='interleaved now/baseline pairs of the in-process paths, best kept '
+                         '(default 2, quick 3)')
+    ap.add_argument('--baseline', default='764902d~1',
+                    help='git revision to compare with (default 764902d~1: before '
+                         'core/streaming/rules.py); "" for none')
+    ap.add_argument('--child', metavar='BAG', help=argparse.SUPPRESS)
+    ap.add_argument('--paths', default=','.join(PATHS), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.child:
+        print(json.dumps(child(Path(args.child), args.paths.split(','))))
+        return 0
     n_big = args.flights or (20 if args.quick else 1500)
     n_small = args.small_flights or (2 if args.quick else 10)
     n_node = args.node_flights or (6 if args.quick else n_big)
@@ -291,42 +412,44 @@ def main(argv: list[str] | None = None) -> int:
     work.mkdir(parents=True, exist_ok=True)
     big = ensure_bag(work, n_big)
 
-    # Same run, alternating, best of the repeats (the machine is shared).
-    repeats = args.repeats or (3 if args.quick else 2)
-    best = dict.fromkeys(('raw', 'per_sample', 'columnar', 'replay'), float('inf'))
-    n_raw = n_cols = 0
-    out: dict[str, Any] = {}
-    consistent = True
-    for _ in range(repeats):
-        n_raw, t = raw_iteration(big)
-        best['raw'] = min(best['raw'], t)
-        ref, n_ps, t = per_sample_replay(big)
-        best['per_sample'] = min(best['per_sample'], t)
-        got, n_cols, t = columnar_replay(big)
-        best['columnar'] = min(best['columnar'], t)
-        consistent = consistent and same_numbers(ref, got) and n_ps == n_cols
-        del ref, got
-        out, t = offline_replay(big)
-        best['replay'] = min(best['replay'], t)
-    n_msgs = int(out['bag']['message_count'])
+    repeat = args.repeat or (3 if args.quick else 2)
+    t_start, load_start = time.time(), os.getloadavg()[0]
+    cmp = compare(big, repeat, args.baseline or None)
+    now = cmp['now']
+    rate = now['rate']
+    n_msgs, n_raw = now['messages']['replay'], now['messages']['raw']
     if n_msgs != n_raw:
         print(f'message counts differ: replay {n_msgs}, rosbags {n_raw}', file=sys.stderr)
-    rate = {k: n_msgs / v for k, v in best.items()}
-    print(f'raw rosbags {rate["raw"]:.3g}/s; per-sample {rate["per_sample"]:.3g}/s; columnar '
-          f'{rate["columnar"]:.3g}/s; hpcfoul replay {rate["replay"]:.3g}/s '
-          f'({rate["replay"] / rate["raw"]:.1f}x raw); {out["cycles"]} cycles', file=sys.stderr)
+    print(f'raw rosbags {rate["raw"]:.3g}/s; per-sample {rate["per_sample"]:.3g}/s; submit '
+          f'alone {rate["submit"]:.3g}/s; columnar {rate["columnar"]:.3g}/s; hpcfoul replay '
+          f'{rate["replay"]:.3g}/s ({rate["replay"] / rate["raw"]:.1f}x raw); '
+          f'{now["replay_cycles"]} cycles', file=sys.stderr)
     result: dict[str, Any] = {
         'raw_samples_per_s': rate['raw'], 'per_sample_samples_per_s': rate['per_sample'],
+        'submit_samples_per_s': rate['submit'],
         'columnar_samples_per_s': rate['columnar'], 'replay_samples_per_s': rate['replay'],
         'ratio': rate['replay'] / rate['raw'],
         'columnar_ratio': rate['columnar'] / rate['raw'],
         'replay_vs_per_sample': rate['replay'] / rate['per_sample'],
         'node_samples_per_s': None, 'messages': n_msgs, 'flights': n_big,
-        'replay_cycles': out['cycles'], 'seconds': best,
-        'replay_rejected_samples': out.get('rejected_samples'),
-        'columnar_equals_per_sample': bool(consistent),
+        'replay_cycles': now['replay_cycles'], 'seconds': now['seconds'],
+        'replay_rejected_samples': now['replay_rejected_samples'],
+        'columnar_equals_per_sample': bool(now['consistent']), 'repeat': repeat,
     }
-    ok = out['cycles'] == n_big and n_msgs == n_raw and consistent
+    ok = now['replay_cycles'] == n_big and n_msgs == n_raw and now['consistent']
+    if 'baseline' in cmp:
+        base = cmp['baseline']
+        ratios = {p: rate[p] / base['rate'][p] for p in base['rate']}
+        same = bool(base['consistent'] and same_numbers(now['numbers'], base['numbers']))
+        result.update({'baseline_rev': base['rev'], 'baseline_commit': base['commit'],
+                       'baseline_samples_per_s': base['rate'],
+                       'baseline_seconds': base['seconds'],
+                       'now_over_baseline': ratios, 'same_numbers_as_baseline': same})
+        for p, x in ratios.items():
+            print(f'  {p:<10} now {rate[p]:.4g}/s  baseline {base["rate"][p]:.4g}/s  '
+                  f'now/baseline {x:.3f}', file=sys.stderr)
+        print(f'  same numbers as {base["rev"]} ({base["commit"]}): {same}', file=sys.stderr)
+        ok = ok and same
     if not args.no_node:
         small = ensure_bag(work, n_small)
         node_bag = ensure_bag(work, n_node)
@@ -357,6 +480,9 @@ def main(argv: list[str] | None = None) -> int:
     result['meets_ratio_target'] = bool(result['ratio'] >= TARGET_RATIO)
     result['consistent'] = bool(ok)
     result['quick'] = bool(args.quick)
+    result['started_utc'] = time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime(t_start))
+    result['wall_s'] = time.time() - t_start
+    result['load_start_end'] = [load_start, os.getloadavg()[0]]
     print(json.dumps(result))
     return 0 if ok else 1
 
