@@ -137,7 +137,7 @@ def _from_registry(args: argparse.Namespace, recovery: float,
 
 def cmd_estimate(args: argparse.Namespace) -> dict[str, Any]:
     from ..prognostics.estimate import estimate_engine
-    from ..prognostics.snapshots import read_snapshots
+    from ..prognostics.snapshot_records import read_snapshots
 
     if (args.measurements is None) == (args.snapshots is None):
         raise HpcFoulError('--measurements/--snapshots: give exactly one (gas-path delta_eta '

@@ -20,7 +20,8 @@ from .engine_model import DEFAULT_THRESHOLD_DELTA_ETA, HpcFoulingPrognosticsMode
 from .estimator import FILTERS
 from .forecast import DEFAULT_DOSE_SCATTER_SD, future_dose_argument
 from .history import EstimateResult, Measurement, estimate_history
-from .snapshots import Snapshot, SnapshotEstimate, estimate_snapshots
+from .snapshot_records import Snapshot
+from .snapshots import SnapshotEstimate, estimate_snapshots
 
 __all__ = ['REACH_SIGMAS', 'check_reachable', 'estimate_engine']
 

@@ -162,7 +162,7 @@ class NodeSnapshots:
 
     def __init__(self, table: Any, stored: dict[str, Any] | None = None,
                  kernel: Any = None, samples: int = LIVE_SAMPLES) -> None:
-        from .snapshots import Snapshot
+        from .snapshot_records import Snapshot
 
         self.table = table
         self.kernel = kernel
@@ -219,7 +219,7 @@ class NodeSnapshots:
 
     def on_snapshot(self, key_values: Any) -> str | None:
         """Store one snapshot (``(key, value)`` string pairs); the reason if refused."""
-        from .snapshots import parse_snapshot
+        from .snapshot_records import parse_snapshot
 
         try:
             record: dict[str, str] = {}

@@ -26,7 +26,8 @@ from ..core.fingerprints import FingerprintTable, operators_units
 from ..core.units import MG_PER_KG
 from .engine_model import DEFAULT_THRESHOLD_DELTA_ETA, KernelAdapter
 from .forecast import DEFAULT_DOSE_SCATTER_SD, forecast_cycles
-from .snapshots import PARAMETERS, REGIMES, SnapshotPriors, estimate_snapshots
+from .snapshot_records import PARAMETERS, REGIMES
+from .snapshots import SnapshotPriors, estimate_snapshots
 from .synthetic import annual_mix_doses_mg, synthetic_snapshot_engine
 
 __all__ = ['SnapshotOutcome', 'validate_snapshots']

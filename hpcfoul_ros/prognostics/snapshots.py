@@ -31,6 +31,9 @@ the posterior's true shape, including the flat one when the data hardly inform `
 The Cramer-Rao bound on ``m`` is the inverse Fisher information of the same marginal
 model (nuisance integrated out, ``f``, ``rho``, ``s`` at their posterior mode), from the
 derivative of the innovations along the ``log m`` grid.
+
+The snapshots themselves and their one validation are :mod:`.snapshot_records`; the
+filter is :mod:`.snapshot_filter`.
 """
 
 from __future__ import annotations
@@ -38,36 +41,23 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..core.chain.deposition import washed_deposit
 from ..core.chain.kernel import ChainKernel
-from ..core.configio import read_csv
 from ..core.errors import HpcFoulError, check_range
 from ..core.fingerprints import FingerprintTable, fingerprint, operators_units
 from ..core.units import MG_PER_KG
 from .engine_model import DEFAULT_THRESHOLD_DELTA_ETA, KernelAdapter
 from .estimator import DEFAULT_PRIOR_LOG_SD
 from .forecast import DEFAULT_DOSE_SCATTER_SD, forecast_cycles, future_dose_argument, quantiles
+from .snapshot_filter import FilterRun, FilterStep, run_kalman
+from .snapshot_records import PARAMETERS, REGIMES, Snapshot
 
-__all__ = [
-    'PARAMETERS',
-    'REGIMES',
-    'Snapshot',
-    'SnapshotEstimate',
-    'SnapshotPriors',
-    'estimate_snapshots',
-    'parse_snapshot',
-    'read_snapshots',
-]
+__all__ = ['SnapshotEstimate', 'SnapshotPriors', 'estimate_snapshots']
 
-REGIMES = ('takeoff', 'cruise')
-PARAMETERS = ('delta_egt_K', 'delta_wf_pct', 'delta_n2_pct')
-# A snapshot delta beyond these is not a trend value (a unit error, a sensor fault).
-_VALUE_LIMITS = {'delta_egt_K': 200.0, 'delta_wf_pct': 50.0, 'delta_n2_pct': 20.0}
 # Posterior grid of the AR(1) coefficient and the scatter factor (uniform prior on each).
 RHO_GRID = (0.0, 0.5, 0.8, 0.9, 0.95)
 SCALE_GRID = (0.8, 1.0, 1.4, 2.0, 2.8)
@@ -75,7 +65,6 @@ SCALE_GRID = (0.8, 1.0, 1.4, 2.0, 2.8)
 RECOVERY_GRID = (0.2, 0.35, 0.5, 0.65, 0.8, 0.9, 1.0)
 # log-multiplier grid: prior mean 0, +-4.5 prior sd around it, this many points.
 N_LOG_MULTIPLIER = 41
-_LOG2PI = math.log(2.0 * math.pi)
 NIS_FLAG = 1.5
 
 
@@ -98,109 +87,6 @@ class SnapshotPriors:
         'delta_egt_K': 10.0, 'delta_wf_pct': 2.0, 'delta_n2_pct': 0.5})
     trend_sd: Mapping[str, float] = field(default_factory=lambda: {
         'delta_egt_K': 10.0, 'delta_wf_pct': 1.0, 'delta_n2_pct': 0.3})
-
-
-@dataclass(frozen=True)
-class Snapshot:
-    """One snapshot: the completed flight ``cycle`` (1-based), its regime and values.
-
-    ``values`` maps parameter -> (value, sigma or None: the default) for the parameters
-    present (a missing value is left out).
-    """
-
-    cycle: int
-    regime: str
-    values: Mapping[str, tuple[float, float | None]]
-
-
-def read_snapshots(path: str | Path, n_doses: int | None) -> list[Snapshot]:
-    """Rows ``cycle,regime,<any of PARAMETERS>[,sigma_<parameter>]`` of a snapshot CSV.
-
-    Cycles must not decrease and lie in 1..``n_doses``; a (cycle, regime) pair once; an
-    unknown regime or column is refused naming the line or the column.
-    """
-    src = str(path)
-    rows = read_csv(path, ('cycle', 'regime'))
-    header = list(rows[0][1].keys())
-    known = {'cycle', 'regime', *PARAMETERS, *(f'sigma_{p}' for p in PARAMETERS)}
-    for col in header:
-        if col is None or col not in known:
-            raise HpcFoulError(f'{src}: column {col!r} is not a snapshot parameter; valid: '
-                               f'cycle, regime, {", ".join(PARAMETERS)} and sigma_<parameter>')
-    if not any(p in header for p in PARAMETERS):
-        raise HpcFoulError(f'{src}: no parameter column; expected at least one of '
-                           f'{", ".join(PARAMETERS)}')
-    out: list[Snapshot] = []
-    seen: set[tuple[int, str]] = set()
-    prev = 0
-    for line, rec in rows:
-        if None in rec:
-            raise HpcFoulError(f'{src}: line {line}: more fields than the header has')
-        snap = parse_snapshot(rec, f'{src}: line {line}', n_doses)
-        if snap.cycle < prev:
-            raise HpcFoulError(f'{src}: line {line}: cycle {snap.cycle} is before the '
-                               f"previous row's cycle {prev} (cycles must not decrease)")
-        prev = snap.cycle
-        if (snap.cycle, snap.regime) in seen:
-            raise HpcFoulError(f'{src}: line {line}: a second {snap.regime} snapshot for '
-                               f'cycle {snap.cycle}')
-        seen.add((snap.cycle, snap.regime))
-        if snap.values:
-            out.append(snap)
-    if not out:
-        raise HpcFoulError(f'{src}: no snapshot values (every parameter cell is empty)')
-    return out
-
-
-def parse_snapshot(record: Mapping[str, str | None], where: str,
-                   n_cycles: int | None) -> Snapshot:
-    """One snapshot from text fields (a CSV row or a DiagnosticStatus's key-values).
-
-    ``record``: ``cycle``, ``regime`` and any of :data:`PARAMETERS` / ``sigma_<p>``
-    (blank or absent = missing); ``where`` prefixes errors (file and line, or topic);
-    ``n_cycles``: the latest completed flight (None: no upper bound). The one
-    validation of a snapshot, for the command and the node.
-    """
-    raw = (record.get('cycle') or '').strip()
-    try:
-        c = float(raw)
-    except ValueError as err:
-        raise HpcFoulError(f'{where}: cycle {raw!r} is not a number') from err
-    if not math.isfinite(c) or c != int(c) or c < 1:
-        raise HpcFoulError(f'{where}: cycle {raw!r} is outside the valid range: an integer '
-                           '>= 1')
-    cycle = int(c)
-    if n_cycles is not None and cycle > n_cycles:
-        raise HpcFoulError(f'{where}: cycle {cycle} is after the latest flight ({n_cycles} '
-                           f'flights); valid range [1, {n_cycles}]')
-    regime = (record.get('regime') or '').strip()
-    if regime not in REGIMES:
-        raise HpcFoulError(f'{where}: regime {regime!r} is not one of {", ".join(REGIMES)}')
-    values: dict[str, tuple[float, float | None]] = {}
-    for p in PARAMETERS:
-        if not (record.get(p) or '').strip():
-            continue
-        v = _number(record, p, where)
-        lim = _VALUE_LIMITS[p]
-        if not -lim <= v <= lim:
-            raise HpcFoulError(f'{where}: {p} {v!r} is outside the valid range '
-                               f'[{-lim:g}, {lim:g}]')
-        sigma = None
-        if (record.get(f'sigma_{p}') or '').strip():
-            sigma = _number(record, f'sigma_{p}', where)
-            if not 0.0 < sigma <= lim:
-                raise HpcFoulError(f'{where}: sigma_{p} {sigma!r} is outside the valid range '
-                                   f'(0, {lim:g}]')
-        values[p] = (v, sigma)
-    return Snapshot(cycle, regime, values)
-
-
-def _number(record: Mapping[str, str | None], key: str, where: str) -> float:
-    raw = (record.get(key) or '').strip()
-    try:
-        return float(raw)
-    except ValueError as err:
-        raise HpcFoulError(f'{where}: {key} {raw!r} is not a number') from err
 
 
 @dataclass(frozen=True)
@@ -330,7 +216,7 @@ def estimate_snapshots(*, doses_mg: Sequence[float] | np.ndarray, snapshots: Seq
     hyper = [(rho, sc) for rho in RHO_GRID for sc in SCALE_GRID]
     rho_h = np.array([h[0] for h in hyper])
     scale_h = np.array([h[1] for h in hyper])
-    runs = _kalman(steps, n_c, rho_h, scale_h, p0, de_traj.shape[0])
+    runs = run_kalman(steps, n_c, rho_h, scale_h, p0, de_traj.shape[0])
     loglik = runs.loglik  # (H, G)
     prior_m = -0.5 * (g_lm / prior_log_sd) ** 2
     logpost = loglik + prior_m[None, :]
@@ -350,7 +236,7 @@ def estimate_snapshots(*, doses_mg: Sequence[float] | np.ndarray, snapshots: Seq
     scatter_out = {'rho_mean': float(np.dot(w_h, [h[0] for h in hyper])),
                    'scale_mean': float(np.dot(w_h, [h[1] for h in hyper])),
                    'rho_map': float(hyper[h_map][0]), 'scale_map': float(hyper[h_map][1])}
-    best = _kalman(steps, n_c, rho_h[h_map:h_map + 1], scale_h[h_map:h_map + 1], p0,
+    best = run_kalman(steps, n_c, rho_h[h_map:h_map + 1], scale_h[h_map:h_map + 1], p0,
                    de_traj.shape[0], keep=True)
     consistency = _consistency(best, g_map, hyper[h_map][1])
     crb = _cramer_rao(best, g_map, n_m, log_m)
@@ -395,18 +281,9 @@ def _fly_grid(kernel: KernelAdapter, doses: np.ndarray, mult: np.ndarray,
     return out, s, r
 
 
-@dataclass
-class _Step:
-    cycle: int
-    channels: np.ndarray  # (d,) channel indices
-    y: np.ndarray  # (d,)
-    sigma: np.ndarray  # (d,)
-    mu: np.ndarray  # (G, d) fingerprint prediction of each grid row
-
-
 def _steps(snapshots: Sequence[Snapshot], ch_index: Mapping[tuple[str, str], int],
            priors: SnapshotPriors, table: FingerprintTable, de_traj: np.ndarray,
-           ) -> list[_Step]:
+           ) -> list[FilterStep]:
     by_cycle: dict[int, list[tuple[int, float, float, str, str]]] = {}
     for s in snapshots:
         for p, (v, sd) in s.values.items():
@@ -419,74 +296,10 @@ def _steps(snapshots: Sequence[Snapshot], ch_index: Mapping[tuple[str, str], int
         de = de_traj[:, c - 1]
         mu = np.stack([np.asarray(fingerprint(table, reg, p, de), float)
                        for _, _, _, reg, p in rows], axis=1)
-        steps.append(_Step(c, np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
-                           np.array([r[2] for r in rows]), mu))
+        steps.append(FilterStep(c, np.array([r[0] for r in rows]),
+                                np.array([r[1] for r in rows]), np.array([r[2] for r in rows]),
+                                mu))
     return steps
-
-
-@dataclass
-class _Run:
-    loglik: np.ndarray  # (H, G)
-    mean: np.ndarray  # (H, G, 3C) final nuisance means
-    cov: np.ndarray  # (H, 3C, 3C) final covariances
-    nis: list[np.ndarray]  # per step (H, G) normalised innovation squared (``keep``)
-    white: list[np.ndarray]  # per step (H, G, d) whitened innovations (``keep``)
-
-
-def _kalman(steps: Sequence[_Step], n_c: int, rho: np.ndarray, scale: np.ndarray,
-            p0: np.ndarray, n_grid: int, keep: bool = False) -> _Run:
-    """Kalman filter over (offsets, trends, AR states), all hypers and grid rows at once.
-
-    ``rho``, ``scale``: (H,) hyper-parameters; the covariance recursion runs per hyper
-    (batched), the means per (hyper, grid row). ``keep``: store every step's
-    innovations (for the consistency check and the bound).
-    """
-    rho = np.asarray(rho, float)
-    scale = np.asarray(scale, float)
-    n_h = rho.size
-    n_x = 3 * n_c
-    ar = np.arange(2 * n_c, 3 * n_c)
-    cov = np.repeat(p0[None], n_h, axis=0)
-    x = np.zeros((n_h, n_grid, n_x))
-    loglik = np.zeros((n_h, n_grid))
-    nis: list[np.ndarray] = []
-    white: list[np.ndarray] = []
-    eye = np.eye(n_x)
-    last = 0
-    for st in steps:
-        dt = st.cycle - last
-        last = st.cycle
-        if dt > 0:
-            a = rho ** dt  # (H,)
-            x[:, :, ar] *= a[:, None, None]
-            cov[:, ar, :] *= a[:, None, None]
-            cov[:, :, ar] *= a[:, None, None]
-            cov[:, ar, ar] += (1.0 - a * a)[:, None]
-        d = st.channels.size
-        rows = np.arange(d)
-        h = np.zeros((n_h, d, n_x))
-        h[:, rows, st.channels] = 1.0
-        h[:, rows, n_c + st.channels] = st.cycle / 1000.0
-        h[:, rows, 2 * n_c + st.channels] = scale[:, None] * st.sigma[None, :]
-        r = (1e-6 * scale[:, None] * st.sigma[None, :]) ** 2  # (H, d) jitter
-        ph = cov @ h.transpose(0, 2, 1)  # (H, n_x, d)
-        s = h @ ph
-        s[:, rows, rows] += r
-        chol = np.linalg.cholesky(s)
-        linv = np.linalg.inv(chol)  # (H, d, d)
-        k = ph @ (linv.transpose(0, 2, 1) @ linv)  # P H^T S^-1 (H, n_x, d)
-        v = st.y[None, None, :] - st.mu[None, :, :] - x @ h.transpose(0, 2, 1)  # (H, G, d)
-        z = v @ linv.transpose(0, 2, 1)  # whitened innovations
-        q = np.sum(z * z, axis=2)
-        logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
-        loglik -= 0.5 * (q + logdet[:, None] + d * _LOG2PI)
-        if keep:
-            nis.append(q)
-            white.append(z)
-        x += v @ k.transpose(0, 2, 1)
-        ikh = eye[None] - k @ h
-        cov = ikh @ cov @ ikh.transpose(0, 2, 1) + (k * r[:, None, :]) @ k.transpose(0, 2, 1)
-    return _Run(loglik, x, cov, nis, white)
 
 
 def _moments(values: np.ndarray, weights: np.ndarray) -> Moments:
@@ -502,7 +315,7 @@ def _moments(values: np.ndarray, weights: np.ndarray) -> Moments:
     return Moments(mean, sd, p05, p95)
 
 
-def _nuisance(runs: _Run, w: np.ndarray, channels: Sequence[tuple[str, str]],
+def _nuisance(runs: FilterRun, w: np.ndarray, channels: Sequence[tuple[str, str]],
               ) -> tuple[dict[str, dict[str, dict[str, float]]],
                          dict[str, dict[str, dict[str, float]]]]:
     """Mixture mean and sd of the offsets and trends, per regime and parameter."""
@@ -523,7 +336,7 @@ def _nuisance(runs: _Run, w: np.ndarray, channels: Sequence[tuple[str, str]],
     return offsets, trend
 
 
-def _consistency(run: _Run, g: int, scale: float) -> dict[str, Any]:
+def _consistency(run: FilterRun, g: int, scale: float) -> dict[str, Any]:
     """Normalised innovation statistics at the posterior mode; flag if inexplicable."""
     from scipy.stats import chi2
 
@@ -546,7 +359,7 @@ def _consistency(run: _Run, g: int, scale: float) -> dict[str, Any]:
                         'baseline change' if flag else 'innovations consistent with the model')}
 
 
-def _cramer_rao(run: _Run, g: int, n_m: int, log_m: np.ndarray) -> dict[str, float]:
+def _cramer_rao(run: FilterRun, g: int, n_m: int, log_m: np.ndarray) -> dict[str, float]:
     """Inverse Fisher information on log m at grid row ``g`` (f, rho, s fixed there)."""
     i_m = g % n_m
     lo, hi = max(i_m - 1, 0), min(i_m + 1, n_m - 1)

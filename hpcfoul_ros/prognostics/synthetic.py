@@ -107,7 +107,8 @@ def synthetic_snapshot_engine(kernel: KernelAdapter, table: Any, doses_mg: np.nd
     per channel (coefficient ``rho`` per flight, stationary from flight 1).
     """
     from ..core.fingerprints import fingerprint
-    from .snapshots import PARAMETERS, REGIMES, Snapshot, SnapshotPriors
+    from .snapshot_records import PARAMETERS, REGIMES, Snapshot
+    from .snapshots import SnapshotPriors
 
     eng = synthetic_engine(kernel, doses_mg, multiplier, 0.0, rng, washes)
     sig = dict(sigma or SnapshotPriors().sigma)

@@ -31,8 +31,9 @@ from hpcfoul_ros.cli.main import main
 from hpcfoul_ros.core.errors import HpcFoulError
 from hpcfoul_ros.core.fingerprints import load_fingerprints
 from hpcfoul_ros.prognostics.engine_model import KernelAdapter
+from hpcfoul_ros.prognostics.snapshot_records import read_snapshots
 from hpcfoul_ros.prognostics.snapshot_validation import validate_snapshots
-from hpcfoul_ros.prognostics.snapshots import estimate_snapshots, read_snapshots
+from hpcfoul_ros.prognostics.snapshots import estimate_snapshots
 from hpcfoul_ros.prognostics.synthetic import annual_mix_doses_mg, synthetic_snapshot_engine
 from test.fingerprint_fixture import curved_table
 
