@@ -16,6 +16,8 @@ import pytest
 from hpcfoul_ros.core.chain.parameters import default_engine
 from hpcfoul_ros.core.drivers.model import ChainModel, EngineState
 from hpcfoul_ros.core.drivers.scenarios import cycles_to_threshold
+from hpcfoul_ros.core.drivers.threshold import flights_to_threshold, wash_due
+from hpcfoul_ros.core.units import MG_PER_KG
 
 N_STAGES = 4
 
@@ -77,3 +79,79 @@ def test_same_flight_count_as_one_point_at_a_time(chain, seed):
         want = one_by_one(chain, state, dose, thr, horizon)
         got = cycles_to_threshold(chain, state, dose, thr, horizon)
         assert got == want, (seed, state, dose, thr, horizon)
+
+
+# -- the one search, vectorised over states (core/drivers/threshold.py) ------------------
+def _states(rng, chain, n):
+    k = chain.constants
+    fill = rng.uniform(0.0, 0.6, size=(2, n))
+    s = rng.uniform(0, 1, (N_STAGES, n)) * fill[0] * np.reshape(k.stator_saturation_kg, (-1, 1))
+    r = rng.uniform(0, 1, (N_STAGES, n)) * fill[1] * np.reshape(k.rotor_saturation_kg, (-1, 1))
+    return s, r
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_columns_equal_the_search_one_state_at_a_time(chain, seed):
+    # Every column of one vectorised call gets the flight count the reference search
+    # (above, one point per kernel call) gives its state alone: 0, finite and inf rows
+    # mixed in one call, each with its own dose.
+    rng = np.random.default_rng(100 + seed)
+    n = 40
+    s, r = _states(rng, chain, n)
+    dose = 10 ** rng.uniform(-6.5, -3, n)
+    dose[rng.random(n) < 0.1] = 0.0
+    inf_loss = -chain.kernel.delta_eta_inf
+    thr = float(inf_loss * rng.uniform(0.05, 0.9))
+    horizon = 10_000_000 if seed % 2 == 0 else int(rng.integers(1, 5000))
+    got = flights_to_threshold(chain.kernel, s, r, dose, thr, horizon_flights=horizon)
+    for i in range(n):
+        state = EngineState(stator_kg=list(s[:, i]), rotor_kg=list(r[:, i]))
+        assert got[i] == one_by_one(chain, state, float(dose[i]), thr, horizon), (seed, i)
+    assert np.isfinite(got).sum() >= n // 10  # finite counts drawn (else the test is idle)
+
+
+def test_schedule_is_the_cumulative_dose(chain):
+    # With a schedule, flight k's dose is dose * schedule[min(k, L) - 1]: the search on the
+    # cumulative dose gives the first flight at which stepping the schedule flight by flight
+    # is due (stepped here with the kernel, one flight at a time).
+    rng = np.random.default_rng(7)
+    thr = 0.0025
+    sched = rng.uniform(0.0, 2.0, 300)
+    mult = rng.uniform(0.5, 2.0, 12)
+    base = 600.0 / MG_PER_KG
+    got = flights_to_threshold(chain.kernel, np.zeros((N_STAGES, 12)),
+                               np.zeros((N_STAGES, 12)), mult * base, thr,
+                               schedule=sched)
+    kern = chain.kernel
+    for i in range(12):
+        s, r = kern.clean_state(1)
+        k = 0
+        while not wash_due(kern.delta_eta(s, r), thr)[0]:
+            k += 1
+            kern.step(s, r, np.array([mult[i] * base * sched[min(k, sched.size) - 1]]))
+        assert got[i] == k, (i, got[i], k)
+
+
+def test_clipped_engine_walks_flight_by_flight():
+    # When the clips can bind (tiny deposition constant: test_deposition) the search
+    # steps every column flight by flight; it then equals stepping one state alone.
+    from dataclasses import replace
+    e = default_engine()
+    chain = ChainModel(replace(e, deposition=replace(e.deposition,
+                                                     deposition_constant_kg=2e-6)))
+    assert not chain.kernel.constants.path_independent
+    kern = chain.kernel
+    thr = float(-kern.delta_eta_inf * 0.3)
+    dose = np.array([300.0, 800.0, 0.0, 1500.0]) / MG_PER_KG
+    got = flights_to_threshold(kern, np.zeros((N_STAGES, 4)), np.zeros((N_STAGES, 4)), dose,
+                               thr, horizon_flights=20_000)
+    for i, d in enumerate(dose):
+        s, r = kern.clean_state(1)
+        want = math.inf
+        for k in range(1, 20_001 if d > 0 else 1):
+            kern.step(s, r, np.array([d]))
+            if wash_due(kern.delta_eta(s, r), thr)[0]:
+                want = float(k)
+                break
+        assert got[i] == want, (i, got[i], want)
+    assert np.isfinite(got).sum() == 3

@@ -28,9 +28,11 @@ from ..chain.environment import SEASONS, EnvironmentSet, season_index
 from ..chain.flight_profile import FlightProfile
 from ..errors import HpcFoulError, check_finite_array, check_range
 from ..units import MG_PER_KG
-from .model import N_STAGES, ChainModel, EngineState
+from .model import ChainModel
+from .threshold import HORIZON_FLIGHTS, cycles_to_threshold, flights_to_threshold, wash_due
 
-__all__ = [
+__all__ = [  # the threshold names are re-exported from .threshold (their one home)
+    'HORIZON_FLIGHTS',
     'MILESTONE_LEVELS',
     'REFERENCE_MILESTONES',
     'AnnualisedResult',
@@ -38,6 +40,7 @@ __all__ = [
     'SeasonWindowDoses',
     'annualised',
     'cycles_to_threshold',
+    'flights_to_threshold',
     'geometric_mean',
     'milestones',
     'season_doses_kg',
@@ -395,115 +398,3 @@ def annualised(chain: ChainModel, dose_by_season_kg: Mapping[str, float],
         dict(dose_by_season_kg), n, window, annual, run['d_overall'], mean_dep,
         geometric_mean(np.maximum(run['d_overall'], 0.0)), geometric_mean(mean_dep),
         run['delta_eta'])
-
-
-def wash_due(delta_eta: np.ndarray | float, threshold_delta_eta: float) -> np.ndarray:
-    """The wash-due event, defined once: ``delta_eta <= -threshold_delta_eta`` (elementwise).
-
-    Every time-to-event search (:func:`cycles_to_threshold`, the prognostics forecast)
-    and ProgPy's ``threshold_met`` of the prognostics model test this predicate.
-    """
-    return np.asarray(delta_eta) <= -threshold_delta_eta
-
-
-_BISECTION_LEVELS = 6  # bisection steps of cycles_to_threshold per kernel call (63 points)
-
-
-def _bisection_points(lo: int, hi: int, levels: int) -> list[int]:
-    """Every midpoint the next ``levels`` bisection steps on ``(lo, hi)`` could visit."""
-    out: list[int] = []
-    spans = [(lo, hi)]
-    for _ in range(levels):
-        nxt = []
-        for a, b in spans:
-            if b - a > 1:
-                m = (a + b) // 2
-                out.append(m)
-                nxt += [(a, m), (m, b)]
-        spans = nxt
-    return out
-
-
-def cycles_to_threshold(chain: ChainModel, state: EngineState, dose_kg: float,
-                        threshold_delta_eta: float, max_cycles: int = 10_000_000) -> float:
-    """Flights left until the loss ``-delta_eta`` reaches ``threshold_delta_eta``.
-
-    Parameters
-    ----------
-    chain : ChainModel
-        Parameter set and its kernel.
-    state : EngineState
-        Current deposition state (per-blade masses [kg]).
-    dose_kg : float
-        Inlet dose of every future flight [kg], >= 0.
-    threshold_delta_eta : float
-        Loss at which a wash is due, in (0, 1] [-].
-    max_cycles : int
-        Horizon [flights].
-
-    Returns
-    -------
-    float
-        Flights from now [-]: 0 if already reached, ``inf`` if never (zero dose, a
-        threshold above the asymptotic loss, or beyond ``max_cycles``).
-
-    Notes
-    -----
-    When the Layer-2 clips cannot bind (:attr:`DepositionConstants.path_independent`)
-    k flights of dose D equal one of dose kD, so the answer is found exactly by
-    bisection; otherwise flights are simulated one by one. Both through the kernel.
-    """
-    dose_kg = check_range('dose_kg', dose_kg, 0.0)
-    thr = check_range('wash_threshold_delta_eta', threshold_delta_eta, 0.0, 1.0,
-                      low_inclusive=False)
-    kern = chain.kernel
-    s0 = np.array(state.stator_kg, float).reshape(N_STAGES, 1)
-    r0 = np.array(state.rotor_kg, float).reshape(N_STAGES, 1)
-
-    def due_after(k: np.ndarray) -> np.ndarray:
-        k = np.asarray(k, dtype=float)
-        s, r = np.repeat(s0, k.size, 1), np.repeat(r0, k.size, 1)
-        kern.step(s, r, k * dose_kg)
-        return wash_due(kern.delta_eta(s, r), thr)
-
-    if wash_due(kern.delta_eta(s0, r0), thr)[0]:
-        return 0.0
-    if dose_kg == 0.0 or not wash_due(kern.delta_eta_inf, thr):
-        return math.inf
-    if kern.constants.path_independent:
-        # Doubling, then bisection: the points either may visit next are evaluated in one
-        # kernel call (independent columns), then walked one at a time as before.
-        powers = [1 << j for j in range(max(1, max_cycles).bit_length() + 1)]
-        first = due_after(np.array([max_cycles, *powers]))
-        if not first[0]:
-            return math.inf
-        lo, hi = 0, 1
-        for due in first[1:]:
-            if due:
-                break
-            lo, hi = hi, hi * 2
-        else:
-            while not due_after(np.array([hi]))[0]:
-                lo, hi = hi, hi * 2
-        while hi - lo > 1:  # not due after lo flights, due after hi
-            mids = _bisection_points(lo, hi, _BISECTION_LEVELS)
-            at = dict(zip(mids, due_after(np.array(mids))))
-            for _ in range(_BISECTION_LEVELS):
-                if hi - lo <= 1:
-                    break
-                mid = (lo + hi) // 2
-                if at[mid]:
-                    hi = mid
-                else:
-                    lo = mid
-        return float(hi)
-    s, r = s0, r0
-    c = np.empty(1)
-    de = np.empty(1)
-    for k in range(1, max_cycles + 1):
-        c[0] = dose_kg
-        kern.step(s, r, c, c)
-        if wash_due(kern.delta_eta(s, r, de), thr)[0]:
-            return float(k)
-    return math.inf
-
