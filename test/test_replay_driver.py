@@ -30,7 +30,9 @@ from mcap.writer import Writer as McapWriter
 from numpy.testing import assert_allclose
 
 from hpcfoul_ros.bag import TOPIC_TYPES, encode_float32, encode_float64, encode_string
-from hpcfoul_ros.bag.replay import ReplayCursor, ReplayDriver, SampleChunk, replay_bag
+from hpcfoul_ros.bag.bag_replay import replay_bag
+from hpcfoul_ros.bag.replay import ReplayDriver, SampleChunk
+from hpcfoul_ros.bag.replay_cursor import ReplayCursor
 from hpcfoul_ros.core.chain.environment import default_environments
 from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
 from hpcfoul_ros.core.data.flight_synthesis import parse_start, synthesize_flights

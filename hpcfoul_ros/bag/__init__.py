@@ -14,7 +14,10 @@ What lives here (one concern per module; only the names below are the API):
   complete, verifiable chunk, with a :class:`SalvageReport`;
 - :mod:`.raw` -- raw ``(topic, type, t, cdr)`` streams for ``bag_player``;
 - :mod:`.identity` -- :func:`bag_identity` (the resume rule using it is
-  :class:`hpcfoul_ros.bag.replay.ReplayCursor`);
+  :class:`hpcfoul_ros.bag.replay_cursor.ReplayCursor`);
+- :mod:`.replay` -- the one replay driver (``ReplayDriver``), its resume rule in
+  :mod:`.replay_cursor`; :mod:`.bag_replay` -- ``replay_bag`` and the replay ``summary``
+  (imported from their modules, not re-exported here);
 - :mod:`.writer` -- :class:`FlightBagWriter`, :func:`single_mcap`, Jazzy definitions;
 - :mod:`.recorder` -- :class:`OutputRecorder` (the node's ``record:=``).
 

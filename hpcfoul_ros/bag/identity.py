@@ -3,7 +3,7 @@
 :func:`bag_identity` names a recording by content (sizes and hashes of the first
 and last 64 KiB of each storage file, metadata hash, message count), so the same
 recording is recognised wherever it lies; the resume rule that uses it is
-:class:`hpcfoul_ros.bag.replay.ReplayCursor` (the replay driver).
+:class:`hpcfoul_ros.bag.replay_cursor.ReplayCursor` (the replay driver's).
 """
 
 from __future__ import annotations

@@ -22,8 +22,8 @@ from ..bag import (
     FlightBagWriter,
     single_mcap,
 )
+from ..bag.bag_replay import replay_bag
 from ..bag.flight_files import bag_marks
-from ..bag.replay import replay_bag
 from ..core.chain.environment import SEASONS, season_from_stamp_ns
 from ..core.data.flight_synthesis import FlightStreams, parse_start, synthesize_flights
 from ..core.errors import HpcFoulError

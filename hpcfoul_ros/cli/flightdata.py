@@ -166,7 +166,8 @@ def cmd_import(args: argparse.Namespace) -> dict[str, Any]:
 # ------------------------------------------------------------------- replay --table
 def cmd_replay_table(args: argparse.Namespace) -> dict[str, Any]:
     """``hpcfoul replay --table FILE``: the file's samples through the replay tracker."""
-    from ..bag.replay import ReplayDriver, summary
+    from ..bag.bag_replay import summary
+    from ..bag.replay import ReplayDriver
     from ..core.streaming.tracker import EngineTracker, TrackerConfig
 
     if args.bag:

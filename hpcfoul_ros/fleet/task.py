@@ -1,7 +1,7 @@
 """The per-bag work of a fleet replay, as a Dask worker runs it (docs/design.md s.10).
 
 :func:`replay_bag_task` replays one bag of one engine from the state the previous
-bag left, through the project's one replay driver (:func:`hpcfoul_ros.bag.replay.replay_bag`,
+bag left, through the project's one replay driver (:func:`hpcfoul_ros.bag.bag_replay.replay_bag`,
 the one ``hpcfoul replay`` and the node's bag mode use), and returns plain data: the new
 tracker state and ``replay`` record, one row per flight (the driver's per-flight
 results) and the summary. No physics and no replay loop live here. A bag the replay refuses
@@ -104,7 +104,7 @@ def replay_bag_task(config: dict[str, Any], bag: str, airport: str | None,
         ``pid``; when false: ``error``.
     """
     from ..bag import DEFAULT_TOPIC_MAP
-    from ..bag.replay import replay_bag
+    from ..bag.bag_replay import replay_bag
     from ..core.streaming.tracker import TrackerConfig
 
     t0 = time.perf_counter()
