@@ -17,37 +17,19 @@ from std_msgs.msg import Float64
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from node_harness import NodeProcess, Probe, read_state  # noqa: E402
+from node_harness import NodeProcess, read_state  # noqa: E402
 from timing import deadline  # noqa: E402
 
-from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow  # noqa: E402
-from hpcfoul_ros.core.chain.environment import default_environments  # noqa: E402
-from hpcfoul_ros.core.chain.flight_profile import default_flight_profile  # noqa: E402
-from hpcfoul_ros.core.chain.parameters import default_engine  # noqa: E402
-from hpcfoul_ros.core.streaming.state_store import save_state  # noqa: E402
-from hpcfoul_ros.core.streaming.tracker import EngineTracker, TrackerConfig  # noqa: E402
-from hpcfoul_ros.core.units import MG_PER_KG  # noqa: E402
+from test.prognostics import node_setup  # noqa: E402
 
 DOMAIN = 58
 HW = 'eng_f'
-EFF = 'fouling_node: HPC efficiency'
+EFF = node_setup.EFF
 KEYS = ('exposure_multiplier', 'exposure_multiplier_sd', 'cycles_to_threshold_p05',
         'cycles_to_threshold_p50', 'cycles_to_threshold_p95', 'measurements')  # docs/design.md s.8
 # The cap covers the sum of the test's waits (idle seconds: start-up 60, handshake 60, 3 x 30,
 # restart 60, handshake 60, 3 x 30, WARN 30), so a hang reports which wait failed.
 pytestmark = pytest.mark.timeout(deadline(60 + 60 + 90 + 60 + 60 + 90 + 30 + 30))
-
-
-def _state_file(tmp_path: Path) -> Path:
-    e = default_engine()
-    tr = EngineTracker(e, default_environments(), default_flight_profile(),
-                       SurrogateMassFlow(e.mass_flow), TrackerConfig(airport='RAK',
-                                                                     season='MAM'))
-    for _ in range(200):
-        tr.model.advance(600.0 / MG_PER_KG)  # docs/design.md s.4 RAK MAM dose 600 mg
-    p = tmp_path / 'eng_f.state.json'
-    save_state(p, HW, tr.to_dict())
-    return p
 
 
 def _handshake(probe, pub) -> None:
@@ -65,21 +47,14 @@ def _handshake(probe, pub) -> None:
     probe.wait_for(heard, 60, 'the node to hear the measurement publisher')
 
 
-@pytest.fixture
-def probe():
-    pr = Probe(DOMAIN)
-    yield pr
-    pr.close()
+probe = node_setup.probe_fixture(DOMAIN)
 
 
 def test_node_fuses_measurements_and_survives_kill(tmp_path, probe):
-    state = _state_file(tmp_path)
-    params = {'engine_id': HW, 'state_file': str(state), 'airport': 'RAK', 'season': 'MAM',
-              'measured_delta_eta_topic': 'measured_delta_eta', 'stale_warn_s': 0.0}
-    node = NodeProcess(tmp_path, DOMAIN, params, tag=HW)
+    state, params, node = node_setup.start_resumed_node(
+        tmp_path, probe, DOMAIN, HW, 200, 'measurements',
+        measured_delta_eta_topic='measured_delta_eta')
     try:
-        probe.wait_for(lambda: probe.value(HW, EFF, 'measurements') == '0', 60,
-                       f'node up with fusion:\n{node.log()}' if not node.alive() else 'node up')
         st = probe.status(HW, EFF)
         for k in KEYS:
             assert k in st['values'], k

@@ -15,34 +15,16 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from node_harness import NodeProcess, Probe, read_state  # noqa: E402
+from node_harness import NodeProcess, read_state  # noqa: E402
 from timing import deadline  # noqa: E402
 
-from hpcfoul_ros.core.chain.engine_flow import SurrogateMassFlow  # noqa: E402
-from hpcfoul_ros.core.chain.environment import default_environments  # noqa: E402
-from hpcfoul_ros.core.chain.flight_profile import default_flight_profile  # noqa: E402
-from hpcfoul_ros.core.chain.parameters import default_engine  # noqa: E402
-from hpcfoul_ros.core.streaming.state_store import save_state  # noqa: E402
-from hpcfoul_ros.core.streaming.tracker import EngineTracker, TrackerConfig  # noqa: E402
-from hpcfoul_ros.core.units import MG_PER_KG  # noqa: E402
+from test.prognostics import node_setup  # noqa: E402
 
 DOMAIN = 67
 HW = 'eng_s'
-EFF = 'fouling_node: HPC efficiency'
+EFF = node_setup.EFF
 # Idle seconds of the test's waits: start-up 60, handshake 60, 2 x 60, restart 60.
 pytestmark = pytest.mark.timeout(deadline(60 + 60 + 120 + 60 + 60))
-
-
-def _state_file(tmp_path: Path) -> Path:
-    e = default_engine()
-    tr = EngineTracker(e, default_environments(), default_flight_profile(),
-                       SurrogateMassFlow(e.mass_flow), TrackerConfig(airport='RAK',
-                                                                     season='MAM'))
-    for _ in range(30):
-        tr.model.advance(600.0 / MG_PER_KG)  # docs/design.md s.4 RAK MAM dose 600 mg
-    p = tmp_path / 'eng_s.state.json'
-    save_state(p, HW, tr.to_dict())
-    return p
 
 
 def _msg(**kv) -> DiagnosticStatus:
@@ -50,21 +32,13 @@ def _msg(**kv) -> DiagnosticStatus:
                                                 for k, v in kv.items()])
 
 
-@pytest.fixture
-def probe():
-    pr = Probe(DOMAIN)
-    yield pr
-    pr.close()
+probe = node_setup.probe_fixture(DOMAIN)
 
 
 def test_node_snapshot_topic(tmp_path, probe):
-    state = _state_file(tmp_path)
-    params = {'engine_id': HW, 'state_file': str(state), 'airport': 'RAK', 'season': 'MAM',
-              'snapshot_topic': 'ecm_snapshots', 'stale_warn_s': 0.0}
-    node = NodeProcess(tmp_path, DOMAIN, params, tag=HW)
+    state, params, node = node_setup.start_resumed_node(
+        tmp_path, probe, DOMAIN, HW, 30, 'snapshots', snapshot_topic='ecm_snapshots')
     try:
-        probe.wait_for(lambda: probe.value(HW, EFF, 'snapshots') == '0', 60,
-                       f'node up:\n{node.log()}' if not node.alive() else 'node up')
         pub = probe.publisher_node().create_publisher(DiagnosticStatus, '/ecm_snapshots', 10)
 
         def refused() -> int:

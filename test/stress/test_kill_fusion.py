@@ -22,7 +22,8 @@ import pytest
 from std_msgs.msg import Float64
 
 from hpcfoul_ros.core.streaming.state_store import load_state
-from test.prognostics.test_node_fusion import EFF, _handshake, _state_file
+from test.prognostics.node_setup import resumed_state_file
+from test.prognostics.test_node_fusion import EFF, _handshake
 
 from ._util import STRESS, NodeProcess, Probe, deadline, read_state
 
@@ -36,7 +37,7 @@ pytestmark = pytest.mark.timeout(deadline(KILLS * 3 * UP_IDLE_S + 30.0))
 
 def test_kill_between_measurements_never_loses_a_reported_one(tmp_path):
     rng = random.Random(11)
-    state = _state_file(tmp_path)
+    state = resumed_state_file(tmp_path, HW, 200)
     params = {'engine_id': HW, 'state_file': str(state), 'airport': 'RAK', 'season': 'MAM',
               'measured_delta_eta_topic': 'measured_delta_eta', 'stale_warn_s': 0.0}
     probe = Probe(DOMAIN)
