@@ -26,7 +26,7 @@ from hpcfoul_ros.core.chain.environment import default_environments
 from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
 from hpcfoul_ros.core.chain.parameters import default_engine
 from hpcfoul_ros.core.drivers.model import HpcFoulingModel
-from hpcfoul_ros.core.drivers.scenarios import cycles_to_threshold
+from hpcfoul_ros.core.drivers.threshold import cycles_to_threshold
 from hpcfoul_ros.core.streaming.tracker import EngineTracker, TrackerConfig
 from hpcfoul_ros.core.units import MG_PER_KG
 from hpcfoul_ros.ros.flight_publisher import (

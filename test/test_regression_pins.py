@@ -25,7 +25,8 @@ from hpcfoul_ros.core import (
     default_flight_profile,
 )
 from hpcfoul_ros.core.chain.stacking import clean_and_asymptotic
-from hpcfoul_ros.core.drivers.scenarios import annualised, cycles_to_threshold, season_doses_kg
+from hpcfoul_ros.core.drivers.scenarios import annualised, season_doses_kg
+from hpcfoul_ros.core.drivers.threshold import cycles_to_threshold
 from hpcfoul_ros.core.units import MG_PER_KG
 
 REL = 1e-9

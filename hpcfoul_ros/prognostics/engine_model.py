@@ -26,7 +26,7 @@ from ..core.chain.deposition import washed_deposit
 from ..core.chain.parameters import EngineParameters
 from ..core.constants import N_DEPOSITION_STAGES
 from ..core.drivers.model import ChainModel
-from ..core.drivers.scenarios import wash_due
+from ..core.drivers.threshold import wash_due
 from ..core.errors import HpcFoulError, check_range
 from ..core.streaming.settings import TrackerConfig
 
@@ -92,7 +92,7 @@ class HpcFoulingPrognosticsModel(PrognosticsModel):
     ``log_exposure`` [-] (the flight's actual dose is ``exp(log_exposure) * dose_kg``).
     Output: ``delta_eta`` = eta_HPC - eta_clean [-] (negative when fouled).
     Event: ``wash_due`` when ``delta_eta <= -wash_threshold_delta_eta``
-    (:func:`hpcfoul_ros.core.drivers.scenarios.wash_due`, the one definition).
+    (:func:`hpcfoul_ros.core.drivers.threshold.wash_due`, the one definition).
 
     Parameters (keyword arguments, ProgPy style)
     --------------------------------------------

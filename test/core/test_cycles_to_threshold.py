@@ -15,8 +15,7 @@ import pytest
 
 from hpcfoul_ros.core.chain.parameters import default_engine
 from hpcfoul_ros.core.drivers.model import ChainModel, EngineState
-from hpcfoul_ros.core.drivers.scenarios import cycles_to_threshold
-from hpcfoul_ros.core.drivers.threshold import flights_to_threshold, wash_due
+from hpcfoul_ros.core.drivers.threshold import cycles_to_threshold, flights_to_threshold, wash_due
 from hpcfoul_ros.core.units import MG_PER_KG
 
 N_STAGES = 4

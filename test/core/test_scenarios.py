@@ -18,11 +18,11 @@ from hpcfoul_ros.core import (
 )
 from hpcfoul_ros.core.drivers.scenarios import (
     annualised,
-    cycles_to_threshold,
     milestones,
     season_doses_kg,
     season_window_doses,
 )
+from hpcfoul_ros.core.drivers.threshold import cycles_to_threshold
 from hpcfoul_ros.core.units import MG_PER_KG
 from test import paper_tables as ref
 

@@ -17,7 +17,7 @@ from hpcfoul_ros.core.chain.engine_flow import DeckMassFlow, SurrogateMassFlow
 from hpcfoul_ros.core.chain.environment import SEASONS, default_environments
 from hpcfoul_ros.core.chain.flight_profile import PHASES, default_flight_profile
 from hpcfoul_ros.core.chain.parameters import default_engine
-from hpcfoul_ros.core.drivers.scenarios import cycles_to_threshold
+from hpcfoul_ros.core.drivers.threshold import cycles_to_threshold
 from hpcfoul_ros.core.streaming.tracker import (
     EngineTracker,
     TrackerConfig,

@@ -190,7 +190,7 @@ def test_one_event_for_every_search(model, seed):
     # no walk and no scatter, and ProgPy's threshold_met all use the one wash_due
     # predicate: the same flight count k, not due after k - 1 flights, due after k.
     from hpcfoul_ros.core.drivers.model import EngineState
-    from hpcfoul_ros.core.drivers.scenarios import cycles_to_threshold
+    from hpcfoul_ros.core.drivers.threshold import cycles_to_threshold
     from hpcfoul_ros.prognostics.forecast import forecast_cycles
 
     rng = np.random.default_rng(seed)

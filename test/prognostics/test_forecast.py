@@ -9,7 +9,7 @@ import pytest
 
 from hpcfoul_ros.core.chain.kernel import ChainKernel
 from hpcfoul_ros.core.drivers.model import EngineState
-from hpcfoul_ros.core.drivers.scenarios import cycles_to_threshold
+from hpcfoul_ros.core.drivers.threshold import cycles_to_threshold
 from hpcfoul_ros.core.units import MG_PER_KG
 from hpcfoul_ros.prognostics.engine_model import HpcFoulingPrognosticsModel
 from hpcfoul_ros.prognostics.forecast import (

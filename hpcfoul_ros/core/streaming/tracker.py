@@ -42,7 +42,7 @@ from ..chain.environment import SEASONS, EnvironmentSet, season_from_stamp_ns
 from ..chain.flight_profile import AIRBORNE_PHASES, PHASES, FlightProfile
 from ..chain.parameters import EngineParameters
 from ..drivers.model import FlightResult, HpcFoulingModel
-from ..drivers.scenarios import cycles_to_threshold
+from ..drivers.threshold import cycles_to_threshold
 from ..errors import HpcFoulError
 from ..units import MG_PER_KG
 from .held_dose import PHASE_INDEX, HeldDoseIntegrator, accumulate_mg, add_phase_doses
@@ -472,7 +472,7 @@ class EngineTracker:
         """Flights left until the loss reaches ``wash_threshold_delta_eta``.
 
         Assumes the current airport and season's return flight from now on
-        (:func:`hpcfoul_ros.core.drivers.scenarios.cycles_to_threshold`); ``inf`` if never,
+        (:func:`hpcfoul_ros.core.drivers.threshold.cycles_to_threshold`); ``inf`` if never,
         ``nan`` while the season is still unknown (auto, no sample yet).
         """
         season = self.season
