@@ -22,7 +22,6 @@ Pure functions of scalars or numpy arrays. The per-sample tracker
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -30,48 +29,16 @@ import numpy as np
 from ..chain.flight_profile import PHASES
 from ..errors import HpcFoulError, check_range
 from .settings import INPUT_LIMITS, TOPICS
-from .tracker_state import check_stamp
+from .tracker_state import HeldState, check_stamp
 
-__all__ = ['NS_PER_DAY', 'HeldState', 'hold_index', 'interval_rule', 'sample_rejection',
-           'season_day', 'touchdown_step']
+__all__ = ['NS_PER_DAY', 'HeldState', 'hold_index', 'interval_rule', 'next_day_ns',
+           'sample_rejection', 'season_day', 'touchdown_step']
 
 #: Nanoseconds per UTC day (the season is re-evaluated when ``stamp_ns // NS_PER_DAY``
 #: changes).
 NS_PER_DAY = 86_400 * 10**9
 _PHASE_SET = frozenset(PHASES)
-
-
-@dataclass(frozen=True)
-class HeldState:
-    """What a tracker holds between samples (the input of the columnar rules).
-
-    Attributes
-    ----------
-    phase : str or None
-        Held flight phase.
-    altitude_m, n1_pct, mach : float or None
-        Held altitude [m above the airport], N1 [% of reference], Mach [-].
-    airport_topic : str or None
-        Held ``airport`` sample.
-    last_stamp_ns : int or None
-        Time of the latest accepted sample [ns].
-    airborne_since_ns : int or None
-        Start of the current airborne stint [ns] (None on the ground).
-    season_day : int or None
-        ``last_stamp_ns // NS_PER_DAY`` when the auto season was last evaluated.
-    season_auto : str or None
-        The auto season of that day.
-    """
-
-    phase: str | None
-    altitude_m: float | None
-    n1_pct: float | None
-    mach: float | None
-    airport_topic: str | None
-    last_stamp_ns: int | None
-    airborne_since_ns: int | None
-    season_day: int | None
-    season_auto: str | None
+_limits_of = INPUT_LIMITS.get  # (lo, hi) of a numeric topic, None for the others
 
 
 def sample_rejection(topic: str, stamp_ns: Any, value: Any, last_stamp_ns: int | None,
@@ -107,6 +74,20 @@ def sample_rejection(topic: str, stamp_ns: Any, value: Any, last_stamp_ns: int |
     if last_stamp_ns is not None and stamp_ns < last_stamp_ns:
         return (f'{topic}: time went backwards ({stamp_ns} ns < last sample '
                 f'{last_stamp_ns} ns)'), stamp_ns, value
+    limits = _limits_of(topic)
+    if limits is not None:  # a number: altitude, n1, mach (most samples; checked first)
+        if type(value) is not float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                try:
+                    value = check_range(topic, value, *limits)
+                except HpcFoulError as err:
+                    return str(err), stamp_ns, value
+            value = float(value)
+        lo, hi = limits
+        if lo <= value <= hi:  # false for NaN
+            return None, stamp_ns, value
+        return (f'{topic}: {value!r} is outside the valid range [{lo:g}, {hi:g}] (finite)',
+                stamp_ns, value)
     if topic == 'flight_phase' or topic == 'airport':
         if not isinstance(value, str):
             return f'{topic}: expected a string, got {type(value).__name__}', stamp_ns, value
@@ -118,21 +99,8 @@ def sample_rejection(topic: str, stamp_ns: Any, value: Any, last_stamp_ns: int |
             return (f'airport: {value[:40]!r} is not one of '
                     f'{", ".join(environments.codes())}', stamp_ns, value)
         return None, stamp_ns, value
-    limits = INPUT_LIMITS.get(topic)
-    if limits is None:
-        return (f'unknown topic {str(topic)[:40]!r}; expected one of {", ".join(TOPICS)}',
-                stamp_ns, value)
-    if type(value) is not float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            try:
-                value = check_range(topic, value, *limits)
-            except HpcFoulError as err:
-                return str(err), stamp_ns, value
-        value = float(value)
-    if not (limits[0] <= value <= limits[1]):  # also false for NaN
-        return (f'{topic}: {value!r} is outside the valid range [{limits[0]:g}, '
-                f'{limits[1]:g}] (finite)'), stamp_ns, value
-    return None, stamp_ns, value
+    return (f'unknown topic {str(topic)[:40]!r}; expected one of {", ".join(TOPICS)}',
+            stamp_ns, value)
 
 
 def hold_index(is_topic: np.ndarray) -> np.ndarray:
@@ -156,6 +124,12 @@ def interval_rule(previous_ns: Any, stamp_ns: Any, max_sample_gap_s: float) -> t
 def season_day(stamp_ns: Any) -> Any:
     """The UTC day of a stamp [ns] (the auto season is evaluated once per day)."""
     return stamp_ns // NS_PER_DAY
+
+
+def next_day_ns(day: int) -> int:
+    """The first stamp [ns] of the UTC day after ``day`` (a :func:`season_day` value):
+    for stamps that never decrease, :func:`season_day` can change only from there on."""
+    return (day + 1) * NS_PER_DAY
 
 
 def touchdown_step(was_airborne: bool, is_airborne: bool, airborne_since_ns: int | None,

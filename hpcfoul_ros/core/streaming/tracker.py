@@ -46,7 +46,14 @@ from ..drivers.threshold import cycles_to_threshold
 from ..errors import HpcFoulError
 from ..units import MG_PER_KG
 from .held_dose import PHASE_INDEX, HeldDoseIntegrator, accumulate_mg, add_phase_doses
-from .rules import HeldState, interval_rule, sample_rejection, season_day, touchdown_step
+from .rules import (
+    HeldState,
+    interval_rule,
+    next_day_ns,
+    sample_rejection,
+    season_day,
+    touchdown_step,
+)
 from .settings import (
     INPUT_LIMITS,
     NODE_SETTING_RANGES,
@@ -145,6 +152,7 @@ class EngineTracker:
         self.flights: list[dict[str, Any]] = []
         self._season_day: int | None = None
         self._season_auto: str | None = None
+        self._season_next_ns = -1  # the UTC day may change at this stamp [ns] (-1: unknown)
         self._held_key: tuple[float, ...] | None = None
 
     @property
@@ -182,11 +190,9 @@ class EngineTracker:
         """The complete state (buffer flushed) as a :class:`TrackerSnapshot` (shares lists)."""
         self.flush()
         return TrackerSnapshot(
-            self.model.state, self.phase, self.altitude_m, self.n1_pct, self.mach,
-            self.airport_topic, self.last_stamp_ns, self.airborne_since_ns,
-            self._flight_dose_mg, self._phase_dose_mg, self.last_flight_dose_mg,
-            self.flights, self.rejected_samples, self.last_rejection, self.gaps,
-            self.samples)
+            self.model.state, self.held_state(), self._flight_dose_mg, self._phase_dose_mg,
+            self.last_flight_dose_mg, self.flights, self.rejected_samples, self.last_rejection,
+            self.gaps, self.samples)
 
     @classmethod
     def from_dict(cls, data: dict, engine: EngineParameters, environments: EnvironmentSet,
@@ -198,11 +204,7 @@ class EngineTracker:
     def _load(self, data: Any) -> None:
         snap = TrackerSnapshot.from_dict(data, self.model.chain, self.environments.codes())
         self.model.state = snap.engine_state
-        self.phase = snap.phase
-        self.altitude_m, self.n1_pct, self.mach = snap.altitude_m, snap.n1_pct, snap.mach
-        self.airport_topic = snap.airport_topic
-        self.last_stamp_ns = snap.last_stamp_ns
-        self.airborne_since_ns = snap.airborne_since_ns
+        self._hold(snap.held)
         self._pending = []
         self._flight_dose_mg = snap.flight_dose_mg
         self._phase_dose_mg = snap.phase_dose_mg
@@ -212,9 +214,8 @@ class EngineTracker:
         self.gaps = snap.gaps
         self.samples = snap.samples
         self.last_rejection = snap.last_rejection
-        if snap.last_stamp_ns is not None:
-            self._update_season(snap.last_stamp_ns)
-        self._held_key = None
+        if snap.held.last_stamp_ns is not None and snap.held.season_day is None:
+            self._update_season(snap.held.last_stamp_ns)
 
     # ---------------------------------------------------------------- samples
     def reject(self, reason: str) -> None:
@@ -229,6 +230,7 @@ class EngineTracker:
         if day != self._season_day:
             season = season_from_stamp_ns(stamp_ns)
             self._season_day = day
+            self._season_next_ns = next_day_ns(day)
             if season != self._season_auto:
                 self._season_auto = season
                 self._held_key = None
@@ -319,25 +321,26 @@ class EngineTracker:
             return None
         # --- close the interval [last, stamp) on the held values
         self.samples += 1
-        if last is not None and stamp_ns > last:
-            dt_s, is_gap = interval_rule(last, stamp_ns, self.config.max_sample_gap_s)
-            if is_gap:
-                self.gaps += 1
-            else:
-                key = self._held_key
-                if key is None:
-                    key = self._make_held_key()
-                if key is not None:
-                    pending = self._pending
-                    pending.append((key, dt_s))
-                    if len(pending) >= MAX_PENDING_INTERVALS:
-                        self.flush()
-        self.last_stamp_ns = stamp_ns
-        if self._season_day != season_day(stamp_ns):
-            self._update_season(stamp_ns)
+        if stamp_ns != last:  # a new instant (stamp_ns > last, or the first sample)
+            if last is not None:
+                dt_s, is_gap = interval_rule(last, stamp_ns, self.config.max_sample_gap_s)
+                if is_gap:
+                    self.gaps += 1
+                else:
+                    key = self._held_key
+                    if key is None:
+                        key = self._make_held_key()
+                    if key is not None:
+                        pending = self._pending
+                        pending.append((key, dt_s))
+                        if len(pending) >= MAX_PENDING_INTERVALS:
+                            self.flush()
+            self.last_stamp_ns = stamp_ns
+            if stamp_ns >= self._season_next_ns:  # stamps never decrease: same day before
+                self._update_season(stamp_ns)
         # --- hold the new value
         if topic == 'flight_phase':
-            return self._phase_sample(stamp_ns, value)
+            return None if value == self.phase else self._phase_sample(stamp_ns, value)
         if topic == 'altitude':
             if value != self.altitude_m:
                 self.altitude_m = value
@@ -406,19 +409,22 @@ class EngineTracker:
             self.last_rejection = effect.last_rejection
         if effect.samples:
             self.samples += effect.samples
-            held = effect.held
-            self.phase = held.phase
-            self.altitude_m, self.n1_pct, self.mach = held.altitude_m, held.n1_pct, held.mach
-            self.airport_topic = held.airport_topic
-            self.last_stamp_ns = held.last_stamp_ns
-            self.airborne_since_ns = held.airborne_since_ns
-            self._season_day, self._season_auto = held.season_day, held.season_auto
-            self._held_key = None
+            self._hold(effect.held)
+
+    def _hold(self, held: HeldState) -> None:
+        """Take the held values of a snapshot or a chunk's effect."""
+        self.phase = held.phase
+        self.altitude_m, self.n1_pct, self.mach = held.altitude_m, held.n1_pct, held.mach
+        self.airport_topic = held.airport_topic
+        self.last_stamp_ns = held.last_stamp_ns
+        self.airborne_since_ns = held.airborne_since_ns
+        day = self._season_day = held.season_day
+        self._season_auto = held.season_auto
+        self._season_next_ns = -1 if day is None else next_day_ns(day)
+        self._held_key = None
 
     def _phase_sample(self, stamp_ns: int, phase: str) -> FlightResult | None:
         previous = self.phase
-        if phase == previous:
-            return None
         self.phase = phase
         self._held_key = None
         touchdown, self.airborne_since_ns = touchdown_step(

@@ -21,7 +21,7 @@ from ..drivers.model import ChainModel, EngineState
 from ..errors import HpcFoulError, StateFileError, check_choice, check_range
 from .settings import INPUT_LIMITS
 
-__all__ = ['TRACKER_STATE_VERSION', 'TrackerSnapshot', 'check_stamp']
+__all__ = ['TRACKER_STATE_VERSION', 'HeldState', 'TrackerSnapshot', 'check_stamp']
 
 #: Version of the ``tracker`` mapping (the state file has its own, :mod:`.state_store`).
 TRACKER_STATE_VERSION = 1
@@ -36,6 +36,43 @@ def check_stamp(stamp_ns: Any) -> int:
     return int(stamp_ns)
 
 
+@dataclass(frozen=True)
+class HeldState:
+    """What a tracker holds between samples: the held inputs, the clock, the airborne
+    stint and the auto season (the held part of :class:`TrackerSnapshot`, and the input
+    and output of the columnar rules, :mod:`.rules`).
+
+    Attributes
+    ----------
+    phase : str or None
+        Held flight phase.
+    altitude_m, n1_pct, mach : float or None
+        Held altitude [m above the airport], N1 [% of reference], Mach [-].
+    airport_topic : str or None
+        Held ``airport`` sample.
+    last_stamp_ns : int or None
+        Time of the latest accepted sample [ns].
+    airborne_since_ns : int or None
+        Start of the current airborne stint [ns] (None on the ground).
+    season_day : int or None
+        ``last_stamp_ns // NS_PER_DAY`` when the auto season was last evaluated (None:
+        not evaluated; a state file does not store it, the tracker re-evaluates it from
+        ``last_stamp_ns``).
+    season_auto : str or None
+        The auto season of that day.
+    """
+
+    phase: str | None
+    altitude_m: float | None
+    n1_pct: float | None
+    mach: float | None
+    airport_topic: str | None
+    last_stamp_ns: int | None
+    airborne_since_ns: int | None
+    season_day: int | None = None
+    season_auto: str | None = None
+
+
 @dataclass
 class TrackerSnapshot:
     """One engine tracker's complete state (its buffered intervals flushed).
@@ -44,11 +81,9 @@ class TrackerSnapshot:
     ----------
     engine_state : EngineState
         Deposition state (masses per blade [kg], doses [kg], washes).
-    phase, altitude_m, n1_pct, mach, airport_topic
-        Held input values (None = not received): phase name, altitude [m above the
-        airport], N1 [% of reference], Mach [-], airport code.
-    last_stamp_ns, airborne_since_ns : int or None
-        Time of the last accepted sample and start of the airborne stint [ns].
+    held : HeldState
+        Held input values (None = not received), the time of the last accepted sample
+        and the start of the airborne stint (the season fields are not stored).
     flight_dose_mg : float
         Dose since the last touchdown [mg]; ``phase_dose_mg`` the same per phase.
     last_flight_dose_mg : float
@@ -61,13 +96,7 @@ class TrackerSnapshot:
     """
 
     engine_state: EngineState
-    phase: str | None
-    altitude_m: float | None
-    n1_pct: float | None
-    mach: float | None
-    airport_topic: str | None
-    last_stamp_ns: int | None
-    airborne_since_ns: int | None
+    held: HeldState
     flight_dose_mg: float
     phase_dose_mg: dict[str, float]
     last_flight_dose_mg: float
@@ -79,13 +108,14 @@ class TrackerSnapshot:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready plain data (the state file's ``tracker`` mapping); copies."""
+        held = self.held
         return {
             'version': TRACKER_STATE_VERSION,
             'engine_state': self.engine_state.to_dict(),
-            'held': {'flight_phase': self.phase, 'altitude': self.altitude_m,
-                     'n1': self.n1_pct, 'mach': self.mach, 'airport': self.airport_topic},
-            'last_stamp_ns': self.last_stamp_ns,
-            'airborne_since_ns': self.airborne_since_ns,
+            'held': {'flight_phase': held.phase, 'altitude': held.altitude_m,
+                     'n1': held.n1_pct, 'mach': held.mach, 'airport': held.airport_topic},
+            'last_stamp_ns': held.last_stamp_ns,
+            'airborne_since_ns': held.airborne_since_ns,
             'flight_dose_mg': self.flight_dose_mg,
             'phase_dose_mg': dict(self.phase_dose_mg),
             'last_flight_dose_mg': self.last_flight_dose_mg,
@@ -164,7 +194,7 @@ class TrackerSnapshot:
             raise
         except HpcFoulError as err:  # a field's range check: the state file is what is wrong
             raise StateFileError(str(err)) from err
-        return cls(state, phase, nums['altitude'], nums['n1'], nums['mach'], apt, last, since,
-                   fd, pdose, lfd, [dict(f) for f in flights], counters['rejected_samples'],
-                   rej if isinstance(rej, str) else None, counters['gaps'],
-                   counters['samples'])
+        held_state = HeldState(phase, nums['altitude'], nums['n1'], nums['mach'], apt, last, since)
+        return cls(state, held_state, fd, pdose, lfd, [dict(f) for f in flights],
+                   counters['rejected_samples'], rej if isinstance(rej, str) else None,
+                   counters['gaps'], counters['samples'])
