@@ -10,7 +10,9 @@ Uncertainty comes from three sources, all seeded:
   mean dose), independent flight to flight (:data:`DEFAULT_DOSE_SCATTER_SD`).
 
 :func:`forecast_cycles` advances all (engine, sample) rows together, one kernel
-pass per flight, and drops rows as they cross the threshold.
+pass per flight (each flight draws its walk and scatter), and drops rows as they cross
+the threshold; with neither walk nor scatter it is deterministic and is the one search,
+:func:`hpcfoul_ros.core.drivers.threshold.flights_to_threshold`.
 :func:`progpy_forecast` runs ProgPy's ``MonteCarlo`` predictor on the same model
 and the same three sources (the reference the vectorised path is tested against).
 """
@@ -25,7 +27,7 @@ import numpy as np
 
 from ..core.chain.kernel import ChainKernel
 from ..core.constants import N_DEPOSITION_STAGES
-from ..core.drivers.scenarios import wash_due
+from ..core.drivers.threshold import flights_to_threshold, wash_due
 from ..core.errors import HpcFoulError, check_range
 from ..core.units import MG_PER_KG
 from .engine_model import HpcFoulingPrognosticsModel
@@ -41,6 +43,10 @@ __all__ = ['DEFAULT_DOSE_SCATTER_SD', 'DEFAULT_MAX_FLIGHTS', 'ScatteredLoading',
 # flight the dose integrates over the 0-6 km column and two airports, which can only
 # narrow the spread, so 0.5 is on the wide side. Range 0.3-0.8 (docs/prognostics.md).
 DEFAULT_DOSE_SCATTER_SD = 0.5
+# Horizon of the probabilistic walk [flights] (one kernel pass per flight, so it is
+# walked, not bisected): rows not due by then count as ``inf``. The deterministic search
+# has its own, core.drivers.threshold.HORIZON_FLIGHTS; forecast_cycles passes this one on
+# when it routes a walk- and scatter-free call there.
 DEFAULT_MAX_FLIGHTS = 100_000
 _BLOCK = 65536
 
@@ -74,7 +80,8 @@ def forecast_cycles(kernel: ChainKernel, states: np.ndarray, future_dose_kg: flo
     rng : numpy.random.Generator
         Source of the walk and scatter draws.
     max_flights : int
-        Horizon; rows not crossing by then get ``inf``.
+        Horizon [flights]; rows not crossing by then get ``inf`` (with ``walk_sd`` and
+        ``scatter_sd`` both 0 it is the one search's ``horizon_flights``).
     schedule_kg : numpy.ndarray, optional
         (L,) nominal dose of future flights 1..L [kg] (a schedule: airports and seasons as
         they come, :mod:`.schedule`), the same for every row; when given it replaces
@@ -84,6 +91,12 @@ def forecast_cycles(kernel: ChainKernel, states: np.ndarray, future_dose_kg: flo
     -------
     numpy.ndarray
         (R,) flights from now (0 if already at the threshold; ``inf`` if never).
+
+    Notes
+    -----
+    With ``walk_sd == scatter_sd == 0`` nothing is drawn: each row flies
+    ``future_dose_kg * exp(log_exposure)`` (times the schedule) through the one
+    deterministic search, :func:`~hpcfoul_ros.core.drivers.threshold.flights_to_threshold`.
     """
     sched = None
     if schedule_kg is not None:
@@ -100,6 +113,11 @@ def forecast_cycles(kernel: ChainKernel, states: np.ndarray, future_dose_kg: flo
     walk = check_range('walk_sd', walk_sd, 0.0, 1.0)
     scat = check_range('scatter_sd', scatter_sd, 0.0, 3.0)
     states = np.asarray(states, float)
+    if walk == 0.0 and scat == 0.0:
+        n_st = N_DEPOSITION_STAGES
+        return flights_to_threshold(kernel, states[:, :n_st].T, states[:, n_st:2 * n_st].T,
+                                    dose * np.exp(states[:, 2 * n_st]), thr,
+                                    horizon_flights=int(max_flights), schedule=sched)
     out = np.full(states.shape[0], math.inf)
     for lo in range(0, states.shape[0], _BLOCK):
         block = states[lo:lo + _BLOCK]

@@ -18,6 +18,7 @@ from progpy.predictors import ToEPredictionProfile
 from progpy.uncertain_data import UnweightedSamples
 
 from ..core.chain.kernel import ChainKernel
+from ..core.drivers.threshold import flights_to_threshold
 from ..core.units import MG_PER_KG
 from .engine_model import HpcFoulingPrognosticsModel
 from .estimator import EngineEstimator
@@ -41,8 +42,8 @@ def forecast_metrics(dose_mg: float = 600.0, multiplier: float = 1.4, *, kind: s
     thr = float(model['wash_threshold_delta_eta'])
     walk = float(model['process_noise']['log_exposure'])
     rng = np.random.default_rng(seed)
-    truth_row = np.r_[np.zeros(8), np.log(multiplier)][None, :]
-    toe_true = float(forecast_cycles(kern, truth_row, dose_mg / MG_PER_KG, thr, 0.0, 0.0, rng)[0])
+    clean = kern.clean_state(1)
+    toe_true = float(flights_to_threshold(kern, *clean, multiplier * dose_mg / MG_PER_KG, thr)[0])
     n = int(toe_true)
     eng = synthetic_engine(model.kernel, np.full(n, dose_mg), multiplier, noise_sd, rng)
     est = EngineEstimator(model, kind, seed=seed)

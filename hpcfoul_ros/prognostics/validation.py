@@ -20,7 +20,7 @@ import numpy as np
 
 from ..core.chain.environment import SEASONS
 from ..core.chain.kernel import ChainKernel
-from ..core.drivers.scenarios import wash_due
+from ..core.drivers.threshold import HORIZON_FLIGHTS, flights_to_threshold
 from ..core.units import MG_PER_KG
 from .engine_model import HpcFoulingPrognosticsModel
 from .estimator import DEFAULT_PRIOR_LOG_SD, Z90, EngineEstimator
@@ -88,8 +88,8 @@ def validate(dose_by_season_mg: Mapping[str, float], *, n_engines: int = 100,
                 est.wash(washes[n + 1])
         s = est.summary(seed=e)
         future = dose_by_season_mg[SEASONS[(SEASONS.index(start) + n_flights // fps) % 4]]
-        truth_state = np.r_[eng.stator_kg, eng.rotor_kg, np.log(mult)][None, :]
-        truth = forecast_cycles(fleet, truth_state, future / MG_PER_KG, thr, 0.0, 0.0, rng)[0]
+        truth = flights_to_threshold(fleet, eng.stator_kg, eng.rotor_kg,
+                                     mult * future / MG_PER_KG, thr)[0]
         samples = est.state_samples(forecast_samples, rng)
         cyc = forecast_cycles(fleet, samples, future / MG_PER_KG, thr, walk, scatter_sd, rng)
         p05, p50, p95 = quantiles(cyc)
@@ -143,22 +143,27 @@ def _cycles_continuous(kernel: ChainKernel, s: np.ndarray, r: np.ndarray,
                        dose_kg: np.ndarray, thr: float, max_flights: int) -> np.ndarray:
     """Flights to the wash-due event per row, linear between flights (0 if already).
 
-    The event is :func:`~hpcfoul_ros.core.drivers.scenarios.wash_due`; the crossing is
-    interpolated in the loss between the flights either side (a real-valued flight count
-    for the finite-difference slope, which the whole-flight search cannot give).
+    The whole flight k is the one search's
+    (:func:`~hpcfoul_ros.core.drivers.threshold.flights_to_threshold`); the crossing is
+    then interpolated in the loss between flights k - 1 and k (a real-valued flight count
+    for the finite-difference slope, which the whole-flight count cannot give).
     """
-    s, r = s.copy(), r.copy()
-    loss = -kernel.delta_eta(s, r)
-    out = np.where(wash_due(-loss, thr), 0.0, np.inf)
-    for k in range(1, max_flights + 1):
-        live = np.isinf(out)
-        if not live.any():
-            break
-        kernel.step(s, r, dose_kg)
-        new = -kernel.delta_eta(s, r)
-        hit = live & wash_due(-new, thr)
-        out[hit] = k - 1 + (thr - loss[hit]) / (new[hit] - loss[hit])
-        loss = new
+    k = flights_to_threshold(kernel, s, r, dose_kg, thr, horizon_flights=max_flights)
+    out = k.copy()
+    rows = np.flatnonzero(np.isfinite(k) & (k > 0))
+    if rows.size == 0:
+        return out
+    s, r = np.ascontiguousarray(s[:, rows]), np.ascontiguousarray(r[:, rows])
+    dose, n_before = dose_kg[rows], k[rows] - 1.0
+    if kernel.constants.path_independent:  # k - 1 flights = one of their summed dose
+        kernel.step(s, r, dose * n_before)
+    else:
+        for j in range(int(n_before.max())):
+            kernel.step(s, r, np.where(j < n_before, dose, 0.0))
+    before = -kernel.delta_eta(s, r)
+    kernel.step(s, r, np.ascontiguousarray(dose))
+    after = -kernel.delta_eta(s, r)
+    out[rows] = n_before + (thr - before) / (after - before)
     return out
 
 
@@ -167,7 +172,7 @@ def p50_bound(dose_by_season_mg: Mapping[str, float], multipliers: Sequence[floa
               wash_recovery: float = 0.8, flights_per_year: int = 400,
               tolerance: float = 0.10, model: HpcFoulingPrognosticsModel | None = None,
               prior_log_sd: float = DEFAULT_PRIOR_LOG_SD, step: float = 1e-3,
-              walk: bool = True, max_flights: int = 100_000) -> list[P50Bound]:
+              walk: bool = True, max_flights: int = HORIZON_FLIGHTS) -> list[P50Bound]:
     """Best-case accuracy of ``cycles_to_threshold`` P50 for the engines of :func:`validate`.
 
     Engine ``e`` has multiplier ``multipliers[e]`` and starts in season ``e % 4``, flies

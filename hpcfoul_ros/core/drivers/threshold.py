@@ -28,6 +28,7 @@ __all__ = ['HORIZON_FLIGHTS', 'cycles_to_threshold', 'flights_to_threshold', 'wa
 # the doubling-then-bisection search costs log2 of it (24 levels), not a walk.
 HORIZON_FLIGHTS = 10_000_000
 _BISECTION_LEVELS = 6  # bisection levels evaluated per kernel call (63 points a row)
+_CHUNK = 1024  # columns searched together (x 63 points: ~65k kernel columns, ~4 MB a buffer)
 
 
 def wash_due(delta_eta: np.ndarray | float, threshold_delta_eta: float) -> np.ndarray:
@@ -102,11 +103,11 @@ def flights_to_threshold(kernel: ChainKernel, stator_kg: np.ndarray, rotor_kg: n
     live = np.flatnonzero(~now & (dose > 0.0))
     if live.size == 0:
         return out
-    s0, r0, dose = np.ascontiguousarray(s0[:, live]), np.ascontiguousarray(r0[:, live]), dose[live]
-    if kernel.constants.path_independent:
-        out[live] = _bisect(kernel, s0, r0, dose, thr, horizon, sched)
-    else:
-        out[live] = _walk(kernel, s0, r0, dose, thr, horizon, sched)
+    search = _bisect if kernel.constants.path_independent else _walk
+    for lo in range(0, live.size, _CHUNK):
+        cols = live[lo:lo + _CHUNK]
+        out[cols] = search(kernel, np.ascontiguousarray(s0[:, cols]),
+                           np.ascontiguousarray(r0[:, cols]), dose[cols], thr, horizon, sched)
     return out
 
 
