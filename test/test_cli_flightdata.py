@@ -185,6 +185,27 @@ def test_adsb_parquet_with_timestamp_type_equals_csv(capsys, tmp_path):
     assert a['dose_mg'] == b['dose_mg'] and len(a['dose_mg']) == 2
 
 
+def test_parquet_text_columns_read_as_arrays_like_csv(capsys, tmp_path):
+    """Text columns of a Parquet file come as numpy arrays from the Arrow buffers (no str
+    per row, issue 21 item 6): nulls, unequal lengths, several row groups and non-ASCII
+    text read as their values; the stamps parse to what the CSV gives."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.table({'s': ['ab', None, 'c', '', 'xyz', 'Zürich', '  pad  ']})
+    pq.write_table(table, tmp_path / 't.parquet', row_group_size=3)
+    got = read_columns(tmp_path / 't.parquet')['s']
+    assert isinstance(got, np.ndarray)
+    assert [str(v) for v in got.astype(str)] == ['ab', '', 'c', '', 'xyz', 'Zürich', '  pad  ']
+    cols = read_columns(ADSB)
+    pq.write_table(pa.table({k: pa.array(v) for k, v in cols.items()}),
+                   tmp_path / 'text.parquet', row_group_size=1000)
+    assert isinstance(read_columns(tmp_path / 'text.parquet')['timestamp'], np.ndarray)
+    a = run(capsys, 'dose', '--trajectory', ADSB)
+    b = run(capsys, 'dose', '--trajectory', tmp_path / 'text.parquet')
+    assert a['dose_mg'] == b['dose_mg'] and len(a['dose_mg']) == 2
+
+
 def test_node_bag_replay_diagnostics_say_n1_estimated(capsys, tmp_path):
     """The node replaying an imported ADS-B bag: every flight-dose status says
     n1_estimated true (and phases_detected), its cycles equal `dose --trajectory`.

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -129,12 +130,43 @@ def _arrow_column(col: Any) -> Any:
         if null is not None:
             vals[null] = np.nan
         return vals
-    # Text: one str object per distinct value (icao24, callsign repeat over ~all rows).
-    seen: dict[Any, str] = {None: ''}
-    return [seen.get(v) or seen.setdefault(v, str(v)) for v in col.to_pylist()]
+    return _arrow_text(col)
+
+
+def _arrow_text(col: Any) -> np.ndarray:
+    """A text column as a numpy bytes array if ASCII (else str; null -> empty), from the
+    Arrow buffers: no Python object per row, one byte per character (issue 21 item 6)."""
+    import pyarrow as pa
+
+    arr = col.cast(pa.large_string()).combine_chunks()
+    n = len(arr)
+    _, offs, data = arr.buffers()
+    offsets = np.frombuffer(offs, dtype=np.int64, count=arr.offset + n + 1)[arr.offset:]
+    raw = (np.frombuffer(data, dtype=np.uint8, count=int(offsets[-1]))[offsets[0]:]
+           if data is not None else np.zeros(0, np.uint8))
+    if raw.size and raw.max() >= 128:
+        return np.array(['' if v is None else v for v in arr.to_pylist()], dtype=str)
+    lengths = np.diff(offsets)
+    width = max(int(lengths.max()) if n else 0, 1)
+    if n and np.all(lengths == width):
+        chars = raw.reshape(n, width)
+    else:
+        chars = np.zeros((n, width), np.uint8)
+        row = np.repeat(np.arange(n), lengths)
+        chars[row, np.arange(raw.size) - np.repeat(offsets[:-1] - offsets[0], lengths)] = raw
+    out = chars.view(f'S{width}').reshape(n)
+    if arr.null_count:
+        bits = np.unpackbits(np.frombuffer(arr.buffers()[0], dtype=np.uint8),
+                             bitorder='little')[arr.offset:arr.offset + n]
+        out[bits == 0] = b''
+    return out
 
 
 def _pyarrow(path: Path) -> Any:
+    # Unless the user chose one: Arrow buffers from the C library's allocator, which gives
+    # the read buffers back (pyarrow's default mimalloc pool keeps ~15-30 MB more of the
+    # import's peak RSS, issue 21 item 6). Read when pyarrow loads, so set before.
+    os.environ.setdefault('ARROW_DEFAULT_MEMORY_POOL', 'system')
     try:
         import pyarrow as pa
     except ModuleNotFoundError as err:  # requirements.txt installs it
@@ -146,12 +178,12 @@ def _pyarrow(path: Path) -> Any:
 def _read_parquet(path: Path) -> dict[str, Any]:
     pa = _pyarrow(path)
     import pyarrow.parquet as pq
-    try:  # a column at a time: the whole table's read buffers cost ~6x the table (RSS)
+    # A column at a time (the whole table's read buffers cost ~6x the table); each column
+    # is copied into numpy, nothing Arrow is kept.
+    try:
         pf = pq.ParquetFile(path, pre_buffer=False)
-        out = {name: _arrow_column(pf.read(columns=[name], use_threads=False).column(0))
-               for name in pf.schema_arrow.names}
-        pa.default_memory_pool().release_unused()  # the read buffers back to the system
-        return out
+        return {name: _arrow_column(pf.read(columns=[name], use_threads=False).column(0))
+                for name in pf.schema_arrow.names}
     except (pa.ArrowInvalid, pa.ArrowIOError) as err:
         if isinstance(err, OSError) and not isinstance(err, pa.ArrowInvalid):
             raise

@@ -66,22 +66,29 @@ class AirportDirectory:
     source: str = ''
 
     def __post_init__(self) -> None:
-        index: dict[str, int] = {}
-        for i, code in enumerate(self.iata.tolist()):
-            if code:
-                index.setdefault(code.upper(), i)
-        for i, code in enumerate(self.icao.tolist()):  # ICAO wins over a clashing IATA
-            if code:
-                index[code.upper()] = i
-        object.__setattr__(self, '_index', index)
+        # codes upper-cased once, searched per call (a few look-ups per file: no dict of
+        # the ~28,000 airports, issue 21 item 6)
+        object.__setattr__(self, '_icao', np.strings.upper(self.icao.astype(str)))
+        object.__setattr__(self, '_iata', np.strings.upper(self.iata.astype(str)))
         object.__setattr__(self, '_has_iata', self.iata != '')
 
     def __len__(self) -> int:
         return int(self.icao.size)
 
     def find(self, code: str) -> int | None:
-        """Row of an ICAO or IATA code (case-insensitive), None when unknown."""
-        return self._index.get(code.strip().upper())  # type: ignore[attr-defined]
+        """Row of an ICAO or IATA code (case-insensitive), None when unknown.
+
+        An ICAO code wins over a clashing IATA code; of rows sharing a code, the last
+        ICAO row or the first IATA row.
+        """
+        key = code.strip().upper()
+        if not key:
+            return None
+        hit = np.flatnonzero(self._icao == key)  # type: ignore[attr-defined]
+        if hit.size:
+            return int(hit[-1])
+        hit = np.flatnonzero(self._iata == key)  # type: ignore[attr-defined]
+        return int(hit[0]) if hit.size else None
 
     def nearest(self, latitude_deg: float, longitude_deg: float,
                 radius_km: float) -> tuple[int, float] | None:

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import HpcFoulError
-from ..isotime import parse_iso_ns
+from ..isotime import parse_iso_ns_array
 
 __all__ = [
     'PLAUSIBLE_EPOCH_S',
@@ -54,6 +54,8 @@ def number_column(name: str, values: Any) -> np.ndarray:
         return np.array(values, dtype=float)
     except (TypeError, ValueError):
         pass
+    if isinstance(values, np.ndarray) and values.dtype.kind == 'S':
+        values = values.astype(str)
     out = np.empty(len(values))
     for i, v in enumerate(values):
         if _missing(v):
@@ -67,7 +69,35 @@ def number_column(name: str, values: Any) -> np.ndarray:
     return out
 
 
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _text_array(values: Any) -> np.ndarray:
+    """A text column as a stripped numpy str array, missing cells ``''``."""
+    if not (isinstance(values, np.ndarray) and values.dtype.kind in 'US'):
+        return np.array(string_column(values), dtype=str)
+    a = np.strings.strip(values)
+    as_bytes = a.dtype.kind == 'S'
+    blank = np.zeros(a.shape, dtype=bool)
+    for null in _NULLS:
+        blank |= a == (null.encode() if as_bytes else null)
+    if blank.any():
+        a[blank] = b'' if as_bytes else ''
+    return a
+
+
 def string_column(values: Any) -> list[str]:
+    """A text column as stripped str, missing cells ``''`` (one str object per distinct
+    value when given a numpy str array, as :mod:`hpcfoul_ros.bag.flight_files` reads)."""
+    if isinstance(values, np.ndarray) and values.dtype.kind in 'US':
+        distinct, inverse = np.unique(values, return_inverse=True)
+        clean = string_column(distinct.astype(str).tolist())
+        return [clean[k] for k in inverse.tolist()]
     if isinstance(values, list) and all(type(v) is str for v in values):  # ~6x faster
         nulls = _NULLS
         return ['' if t in nulls else t for t in [v.strip() for v in values]]
@@ -90,6 +120,8 @@ def boolean_column(name: str, values: Any) -> np.ndarray:
             i = int(np.flatnonzero(bad)[0])
             raise HpcFoulError(f'column {name}: row {i + 1}: {arr[i]!r} is not 0/1 or true/false')
         return arr
+    if isinstance(values, np.ndarray) and values.dtype.kind == 'S':
+        values = values.astype(str)
     out = np.empty(len(values))
     for i, v in enumerate(values):
         if _missing(v):
@@ -109,37 +141,6 @@ def boolean_column(name: str, values: Any) -> np.ndarray:
     return out
 
 
-def _iso_ns(name: str, i: int, text: str) -> int:
-    return parse_iso_ns(text, f'column {name}: row {i + 1}')
-
-
-def _iso_utc_fast(strs: list[str]) -> np.ndarray | None:
-    """numpy's parse of ISO stamps that all carry the same UTC suffix (``Z``, ``+00:00``)
-    or none; None when they do not (the row-by-row parse then handles or names them)."""
-    if not strs or not all(strs):
-        return None
-    first = strs[0]
-    suffix = '+00:00' if first.endswith('+00:00') else 'Z' if first.endswith('Z') else ''
-    n = len(suffix)
-    if n:
-        if not all(x.endswith(suffix) for x in strs):
-            return None
-        body = [x[:-n] for x in strs]
-    else:
-        body = strs
-    if any(('+' in x[10:]) or ('-' in x[10:]) or ('Z' in x[10:]) for x in body):
-        return None
-    import warnings
-
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter('error')
-            arr = np.array(body, dtype='datetime64[ns]')
-    except (ValueError, Warning):
-        return None
-    return arr.astype(np.int64)
-
-
 def stamp_column(name: str, values: Any, unit: str) -> np.ndarray:
     """int64 stamps [ns]; missing cells -> -1 (dropped later).
 
@@ -150,14 +151,17 @@ def stamp_column(name: str, values: Any, unit: str) -> np.ndarray:
         ns = values.astype('datetime64[ns]').astype(np.int64)
         return np.where(np.isnat(values), -1, ns)
     if isinstance(values, np.ndarray) and values.dtype.kind in 'fiu':
-        nums, strs = values.astype(float), None
-    else:
-        strs = string_column(values)
         if unit == 'iso':
-            nums = None
-        else:
-            nums = np.full(len(strs), np.nan)
-            for i, s in enumerate(strs):
+            raise HpcFoulError(f'column {name}: numbers, but the unit is iso')
+        nums = values.astype(float)
+    else:
+        texts = _text_array(values)
+        nums = None
+        filled = texts[np.strings.str_len(texts) > 0]
+        if unit != 'iso' and (unit != 'adsb' or (filled.size and _is_number(str(
+                filled[0].decode() if isinstance(filled[0], bytes) else filled[0])))):
+            nums = np.full(texts.size, np.nan)
+            for i, s in enumerate(texts.astype(str).tolist()):
                 if not s:
                     continue
                 try:
@@ -168,14 +172,8 @@ def stamp_column(name: str, values: Any, unit: str) -> np.ndarray:
                                            f'a number ({unit})') from None
                     nums = None
                     break
-    if nums is None:
-        if strs is None:
-            raise HpcFoulError(f'column {name}: numbers, but the unit is iso')
-        fast = _iso_utc_fast(strs)
-        if fast is not None:
-            return fast
-        return np.array([_iso_ns(name, i, s) if s else -1 for i, s in enumerate(strs)],
-                        dtype=np.int64)
+        if nums is None:
+            return parse_iso_ns_array(texts, f'column {name}', empty=-1)
     ok = np.isfinite(nums)
     if np.any(nums[ok] < 0):
         raise HpcFoulError(f'column {name}: negative epoch time (before 1970-01-01)')
