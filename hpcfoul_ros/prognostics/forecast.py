@@ -62,7 +62,7 @@ def forecast_cycles(kernel: ChainKernel, states: np.ndarray, future_dose_kg: flo
                     threshold_delta_eta: float, walk_sd: float, scatter_sd: float,
                     rng: np.random.Generator, max_flights: int = DEFAULT_MAX_FLIGHTS,
                     schedule_kg: np.ndarray | None = None) -> np.ndarray:
-    """Flights until the wash-due event (:func:`~hpcfoul_ros.core.drivers.scenarios.wash_due`)
+    """Flights until the wash-due event (:func:`~hpcfoul_ros.core.drivers.threshold.wash_due`)
     for every row of ``states``.
 
     Parameters

@@ -1,7 +1,7 @@
 """cycles_to_threshold evaluates its search points in batches: same answers as one by one.
 
 The reference below is the search as written before the batching (doubling, then
-bisection, one kernel call per point; ``core.drivers.scenarios`` Notes): the batched
+bisection, one kernel call per point; ``core.drivers.threshold`` Notes): the batched
 version must return exactly the same flight count, over many seeded states, doses and
 thresholds, the edge cases (0, inf, a small horizon) included.
 """

@@ -29,23 +29,18 @@ from ..chain.flight_profile import FlightProfile
 from ..errors import HpcFoulError, check_finite_array, check_range
 from ..units import MG_PER_KG
 from .model import ChainModel
-from .threshold import HORIZON_FLIGHTS, cycles_to_threshold, flights_to_threshold, wash_due
 
-__all__ = [  # the threshold names are re-exported from .threshold (their one home)
-    'HORIZON_FLIGHTS',
+__all__ = [
     'MILESTONE_LEVELS',
     'REFERENCE_MILESTONES',
     'AnnualisedResult',
     'MilestoneTracker',
     'SeasonWindowDoses',
     'annualised',
-    'cycles_to_threshold',
-    'flights_to_threshold',
     'geometric_mean',
     'milestones',
     'season_doses_kg',
     'season_window_doses',
-    'wash_due',
     'window_dose_table',
     'window_season',
 ]
