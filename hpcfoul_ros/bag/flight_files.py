@@ -100,10 +100,23 @@ def _arrow_numbers(col: Any, typ: Any, dtype: Any) -> tuple[np.ndarray, np.ndarr
     Read from the Arrow buffers: pyarrow's ``to_numpy`` and ``fill_null`` import pandas
     (~0.3 s, ~50 MB), which nothing here needs.
     """
-    arr = col.cast(typ).combine_chunks()
+    import pyarrow as pa
+
+    # numbers and booleans converted by numpy: an Arrow cast imports pyarrow.compute (~0.1 s)
+    t = col.type
+    native = None
+    if pa.types.is_integer(t) or pa.types.is_floating(t):
+        kind = 'f' if pa.types.is_floating(t) else 'i' if pa.types.is_signed_integer(t) else 'u'
+        native = np.dtype(f'{kind}{t.bit_width // 8}')
+    arr = (col if native is not None or pa.types.is_boolean(t) or t == typ
+           else col.cast(typ)).combine_chunks()
     n, off = len(arr), arr.offset
     valid, data = arr.buffers()[:2]
-    vals = np.frombuffer(data, dtype=dtype, count=off + n)[off:].copy()
+    if pa.types.is_boolean(arr.type):
+        vals = np.unpackbits(np.frombuffer(data, dtype=np.uint8),
+                             bitorder='little')[off:off + n].astype(dtype)
+    else:
+        vals = np.frombuffer(data, dtype=native or dtype, count=off + n)[off:].astype(dtype)
     if not arr.null_count:
         return vals, None
     bits = np.unpackbits(np.frombuffer(valid, dtype=np.uint8), bitorder='little')
@@ -112,16 +125,17 @@ def _arrow_numbers(col: Any, typ: Any, dtype: Any) -> tuple[np.ndarray, np.ndarr
 
 def _arrow_column(col: Any) -> Any:
     import pyarrow as pa
-    import pyarrow.compute as pc
 
     if pa.types.is_dictionary(col.type):  # pandas categoricals (traffic's icao24 ...)
+        import pyarrow.compute as pc  # only here: its import costs ~0.1 s
+
         col = pc.cast(col, col.type.value_type)
     t = col.type
     if pa.types.is_timestamp(t):
-        # naive stamps are UTC (docs/design.md s.9)
-        col = col.cast(pa.timestamp('ns') if t.tz is None else pa.timestamp('ns', tz='UTC'))
-        ns, null = _arrow_numbers(col, pa.int64(), np.int64)
-        out = ns.astype('datetime64[ns]')
+        # stored as int64 since the epoch, UTC (naive stamps are UTC, docs/design.md s.9)
+        ticks, null = _arrow_numbers(pa.chunked_array([col.combine_chunks().view(pa.int64())]),
+                                     pa.int64(), np.int64)
+        out = ticks.astype(f'datetime64[{t.unit}]').astype('datetime64[ns]')
         if null is not None:
             out[null] = np.datetime64('NaT')
         return out
@@ -138,10 +152,14 @@ def _arrow_text(col: Any) -> np.ndarray:
     Arrow buffers: no Python object per row, one byte per character (issue 21 item 6)."""
     import pyarrow as pa
 
-    arr = col.cast(pa.large_string()).combine_chunks()
+    wide = pa.types.is_large_string(col.type)
+    arr = (col if wide or pa.types.is_string(col.type) else col.cast(pa.large_string())
+           ).combine_chunks()
+    wide = pa.types.is_large_string(arr.type)
     n = len(arr)
     _, offs, data = arr.buffers()
-    offsets = np.frombuffer(offs, dtype=np.int64, count=arr.offset + n + 1)[arr.offset:]
+    offsets = np.frombuffer(offs, dtype=np.int64 if wide else np.int32,
+                            count=arr.offset + n + 1)[arr.offset:].astype(np.int64)
     raw = (np.frombuffer(data, dtype=np.uint8, count=int(offsets[-1]))[offsets[0]:]
            if data is not None else np.zeros(0, np.uint8))
     if raw.size and raw.max() >= 128:

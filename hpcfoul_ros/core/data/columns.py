@@ -24,6 +24,7 @@ __all__ = [
     'PLAUSIBLE_EPOCH_S',
     'TIME_UNITS',
     'boolean_column',
+    'coded_column',
     'epoch_unit',
     'number_column',
     'stamp_column',
@@ -109,6 +110,26 @@ def string_column(values: Any) -> list[str]:
         else:
             out.append('' if _missing(v) else str(v).strip())
     return out
+
+
+def coded_column(values: Any, fold: Any = None) -> tuple[list[str], np.ndarray]:
+    """The distinct values of a text column (:func:`string_column`'s rules, then ``fold``,
+    e.g. ``str.lower``), sorted, and each row's index into them (int64)."""
+    if isinstance(values, np.ndarray) and values.dtype.kind in 'US':
+        distinct, inverse = np.unique(values, return_inverse=True)
+        raw = string_column(distinct.astype(str).tolist())
+    else:
+        index: dict[str, int] = {}
+        texts = string_column(values)
+        inverse = np.fromiter((index.setdefault(s, len(index)) for s in texts),
+                              dtype=np.int64, count=len(texts))
+        raw = list(index)
+    if fold is not None:
+        raw = [fold(s) for s in raw]
+    labels = sorted(set(raw))
+    at = {s: i for i, s in enumerate(labels)}
+    remap = np.array([at[s] for s in raw], dtype=np.int64)
+    return labels, remap[inverse.ravel()] if remap.size else np.zeros(0, np.int64)
 
 
 def boolean_column(name: str, values: Any) -> np.ndarray:

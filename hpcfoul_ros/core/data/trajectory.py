@@ -64,6 +64,7 @@ from .altitude_checks import (
 from .columns import (
     TIME_UNITS,
     boolean_column,
+    coded_column,
     epoch_unit,
     number_column,
     stamp_column,
@@ -238,9 +239,9 @@ def adsb_trajectories(columns: Mapping[str, Any], icao24: str | None = None,
             raise HpcFoulError(f'adsb: missing required column {name} (the file has: '
                                f'{", ".join(list(columns)[:12])})')
     n = _column_lengths(columns)
-    low: dict[str, str] = {}  # one str per aircraft, not per row (memory, issue 21 item 6)
-    ids = [low.get(s) or low.setdefault(s, s.lower()) for s in string_column(columns['icao24'])]
-    wanted = sorted({i for i in ids if i})
+    # aircraft and callsigns as codes into their distinct values (issue 21 item 6)
+    ids, id_code = coded_column(columns['icao24'], str.lower)
+    wanted = [i for i in ids if i]
     if icao24 is not None:
         key = icao24.strip().lower()
         if key not in wanted:
@@ -248,7 +249,8 @@ def adsb_trajectories(columns: Mapping[str, Any], icao24: str | None = None,
                                f'{", ".join(wanted[:10])}{" ..." if len(wanted) > 10 else ""})')
         wanted = [key]
     stamp = stamp_column('timestamp', columns['timestamp'], 'adsb')
-    calls = string_column(columns['callsign'])
+    calls, call_code = coded_column(columns['callsign'])
+    named = np.array([bool(c) for c in calls], dtype=bool)[call_code]
     base = {
         'altitude_m': number_column('altitude', columns['altitude']) * _LENGTH[altitude_unit],
         'groundspeed_m_s': number_column('groundspeed', columns['groundspeed']) * KT,
@@ -259,17 +261,20 @@ def adsb_trajectories(columns: Mapping[str, Any], icao24: str | None = None,
         'onground': (boolean_column('onground', columns['onground']) if 'onground' in columns
                      else None),
     }
-    id_arr = np.asarray(ids, dtype=object) if n else np.zeros(0, dtype=object)
-    order = np.argsort(id_arr, kind='stable') if n else np.zeros(0, dtype=np.int64)
-    sorted_ids = id_arr[order]
+    order = np.argsort(id_code, kind='stable')  # rows of an aircraft stay in file order
+    sorted_code = id_code[order]
     out = {}
     for key in wanted:
-        lo = np.searchsorted(sorted_ids, key, 'left')
-        hi = np.searchsorted(sorted_ids, key, 'right')
-        rows = np.sort(order[lo:hi])
-        cols = {k: (None if v is None else v[rows]) for k, v in base.items()}
-        names = [calls[i] for i in rows if calls[i]]
-        out[key] = _finish(stamp[rows], cols, key, names[0] if names else '')
+        k = ids.index(key)
+        rows = order[np.searchsorted(sorted_code, k, 'left'):
+                     np.searchsorted(sorted_code, k, 'right')]
+        if rows.size == n:  # one aircraft: its columns as they are, not copied
+            cols, its_stamp, its_named = base, stamp, np.flatnonzero(named)
+        else:
+            cols = {c: (None if v is None else v[rows]) for c, v in base.items()}
+            its_stamp, its_named = stamp[rows], rows[named[rows]]
+        call = calls[call_code[its_named[0]]] if its_named.size else ''
+        out[key] = _finish(its_stamp, cols, key, call)
     if not out:
         raise HpcFoulError('adsb: no row has an icao24')
     check = check_altitude_unit(list(out.values()), altitude_unit,
