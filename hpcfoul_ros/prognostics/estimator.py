@@ -145,7 +145,14 @@ class EngineEstimator:
                     self.filter.filter.R = np.array([[sd ** 2]])
                 else:
                     self.filter.parameters['measurement_noise'] = {'delta_eta': sd}
-                self.filter.estimate(t, u, self.model.OutputContainer({'delta_eta': z}))
+                noise = dict(self.model['process_noise'])
+                try:
+                    self.filter.estimate(t, u, self.model.OutputContainer({'delta_eta': z}))
+                finally:
+                    # ProgPy 1.9's UnscentedKalmanFilter sets the model's process_noise to
+                    # 0 for its state transition and never puts it back; the model is
+                    # shared (the next estimator's Q, the forecast's walk), so restore it.
+                    self.model.parameters['process_noise'] = noise
             self.measurements += 1
         self.cycles += 1
 

@@ -186,7 +186,9 @@ def p50_bound(dose_by_season_mg: Mapping[str, float], multipliers: Sequence[floa
     being the filters' path model: ``prior_log_sd`` at flight 1, the model's
     ``log_exposure`` process noise per flight after). Either sd times ``dcycles_dlog``
     is the sd of the flights forecast from an efficient estimate. ``walk=False`` skips
-    the walk bound (N+1 kernel histories per engine; its fields are then NaN).
+    the walk bound (N+1 kernel histories per engine; its fields are then NaN); with a
+    zero walk the walk bound is its limit, one constant log m with the prior:
+    (prior_log_sd**-2 + sum_n s_n**2 / sigma**2)**-1/2.
 
     Parameters
     ----------
@@ -224,6 +226,8 @@ def p50_bound(dose_by_season_mg: Mapping[str, float], multipliers: Sequence[floa
     model = model or HpcFoulingPrognosticsModel(measurement_noise={'delta_eta': noise_sd})
     kernel = ChainKernel(model.kernel.chain.engine)
     thr = float(model['wash_threshold_delta_eta'])
+    # The walk as the model holds it now (EngineEstimator keeps it; ProgPy's own
+    # UnscentedKalmanFilter run directly on a model sets it to 0 there, ProgPy 1.9).
     q = float(model['process_noise']['log_exposure']) ** 2
     washes = {wash_cycle: wash_recovery} if wash_cycle else {}
     fps = max(1, flights_per_year // 4)
@@ -242,21 +246,24 @@ def p50_bound(dose_by_season_mg: Mapping[str, float], multipliers: Sequence[floa
     cyc = _cycles_continuous(kernel, s3, r3, np.repeat(future, 3) * factor, thr,
                              max_flights).reshape(-1, 3)
     sens = ((de3[1::3] - de3[2::3]) / (2 * step))  # (E, N)
-    # Prior precision of the filters' path phi_1..phi_N (phi_k: log m of flight k):
-    # phi_1 ~ N(0, prior_log_sd^2), phi_{k+1} - phi_k ~ N(0, q).
-    eye = np.eye(n)
-    diff = eye - np.eye(n, k=-1)
-    prec = diff.T @ np.diag([prior_log_sd ** -2] + [1.0 / q] * (n - 1)) @ diff
-    pert = np.vstack([np.exp(step * eye), np.exp(-step * eye)])
+    if walk and q > 0.0:
+        # Prior precision of the filters' path phi_1..phi_N (phi_k: log m of flight k):
+        # phi_1 ~ N(0, prior_log_sd^2), phi_{k+1} - phi_k ~ N(0, q).
+        eye = np.eye(n)
+        diff = eye - np.eye(n, k=-1)
+        prec = diff.T @ np.diag([prior_log_sd ** -2] + [1.0 / q] * (n - 1)) @ diff
+        pert = np.vstack([np.exp(step * eye), np.exp(-step * eye)])
     out = []
     for e in range(mult.size):
         sd_const = noise_sd / math.sqrt(float(sens[e] @ sens[e]))
         sd_walk = math.nan
-        if walk:
+        if walk and q > 0.0:
             de = _fly(kernel, doses[e] * pert, washes)[0]
             g = (de[:n] - de[n:]).T / (2 * step)  # G[n, k]
             info = prec + g.T @ g / noise_sd ** 2
             sd_walk = math.sqrt(float(np.linalg.inv(info)[-1, -1]) + q)
+        elif walk:  # no walk: the path is one constant, known a priori to prior_log_sd
+            sd_walk = 1.0 / math.sqrt(prior_log_sd ** -2 + sd_const ** -2)
         truth, plus, minus = cyc[e]
         slope = float(plus - minus) / (2 * step) if truth > 0 else 0.0
         p = [float(2 * norm.cdf(tolerance * truth / (abs(slope) * sd)) - 1)

@@ -207,3 +207,52 @@ def test_one_event_for_every_search(model, seed):
     before = model.next_state(x0, u, k - 1)
     assert not model.threshold_met(before)['wash_due']
     assert model.threshold_met(model.next_state(before, u, 1))['wash_due']
+
+
+# -- one model object through ProgPy's filters and then the project's own tools ----------
+def _run_progpy_ukf(m, flights=3):
+    """ProgPy's own UnscentedKalmanFilter on ``m``, a few measured flights (as its docs)."""
+    u = m.InputContainer({'dose_kg': 800 / MG_PER_KG})
+    x = m.initial_state(log_exposure=np.log(1.5))
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        ukf = UnscentedKalmanFilter(m, _prior(m), Q=np.diag([1e-20] * 8 + [4e-6]),
+                                    R=np.array([[1e-6]]), alpha=1.0, beta=2.0, kappa=0.0,
+                                    t0=0.0, dt=1.0)
+        for k in range(1, flights + 1):
+            x = m.next_state(x, u, 1.0)
+            ukf.estimate(float(k), u, m.OutputContainer({'delta_eta': m.output(x)['delta_eta']}))
+
+
+def test_p50_bound_on_a_model_progpy_filters_ran_on():
+    # ProgPy 1.9's UnscentedKalmanFilter zeroes the process_noise of the model it runs on
+    # (its state transition sets it to 0 and never puts it back). p50_bound on that model
+    # then divided by the zero walk variance even with walk=False (ZeroDivisionError);
+    # the constant-multiplier bound needs no walk and must equal a fresh model's.
+    fresh = p50_bound(dict.fromkeys(('DJF', 'MAM', 'JJA', 'SON'), 800.0), [1.5],
+                      n_flights=151, noise_sd=1e-3, model=HpcFoulingPrognosticsModel(),
+                      walk=False)
+    m = HpcFoulingPrognosticsModel()
+    _run_progpy_ukf(m)
+    assert m['process_noise']['log_exposure'] == 0.0  # ProgPy's side effect, as described
+    got = p50_bound(dict.fromkeys(('DJF', 'MAM', 'JJA', 'SON'), 800.0), [1.5],
+                    n_flights=151, noise_sd=1e-3, model=m, walk=False)
+    assert got == fresh
+
+
+def test_engine_estimator_leaves_the_models_walk_alone():
+    # The project's EngineEstimator drives the same ProgPy UKF; the model it is given keeps
+    # its exposure walk afterwards, so a second estimator (validate's next engine, the
+    # node's restart) and the forecast (history, live_estimate) read the configured walk.
+    from hpcfoul_ros.prognostics.engine_model import DEFAULT_EXPOSURE_WALK_SD
+    from hpcfoul_ros.prognostics.estimator import EngineEstimator
+
+    m = HpcFoulingPrognosticsModel()
+    est = EngineEstimator(m, 'ukf')
+    for k in range(5):
+        est.flight(800 / MG_PER_KG, -2e-4 * (k + 1))
+    assert m['process_noise']['log_exposure'] == DEFAULT_EXPOSURE_WALK_SD
+    assert all(m['process_noise'][s] == 0.0 for s in MASS_STATES)
+    q_first = np.asarray(est.filter.filter.Q)
+    second = EngineEstimator(m, 'ukf')
+    np.testing.assert_array_equal(np.asarray(second.filter.filter.Q), q_first)

@@ -186,3 +186,18 @@ def test_forecast_metrics(kind):
     print(f'\n{kind}: {m}')
     assert m['alpha_lambda_at_half_toe']  # alpha 0.2, beta 0.5 at lambda = 0.5 ToE
     assert m['prognostic_horizon_flights'] is not None
+
+
+def test_walk_bound_of_a_zero_walk_is_its_limit():
+    # A model without exposure walk (process noise 0) divided by zero before; its walk
+    # bound is the limit of a vanishing walk: the constant log m with the filters' prior.
+    m = _population(2)
+    states = HpcFoulingPrognosticsModel.states
+    zero = HpcFoulingPrognosticsModel(process_noise=dict.fromkeys(states, 0.0))
+    tiny = HpcFoulingPrognosticsModel(process_noise={**dict.fromkeys(states, 0.0),
+                                                     'log_exposure': 1e-6})
+    for a, b in zip(p50_bound(RAK, m, n_flights=151, model=tiny),
+                    p50_bound(RAK, m, n_flights=151, model=zero), strict=True):
+        assert b.log_sd_walk == pytest.approx(a.log_sd_walk, rel=1e-3)
+        assert b.log_sd_walk < b.log_sd_constant  # the prior adds information
+        assert b.p_within_walk >= b.p_within_constant
