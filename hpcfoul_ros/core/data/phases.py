@@ -384,12 +384,14 @@ def label_phases(time_s: np.ndarray, height_m: np.ndarray, rate_m_s: np.ndarray,
         else:
             labels[a:b + 1] = 'taxi_in' if after_flight else 'taxi_out'
     up, down = rules.climb_rate_m_s, rules.descent_rate_m_s
+    # the row loop on Python floats (the same values; numpy scalar indexing is ~3x slower)
+    heights, rates, times = height_m.tolist(), rate_m_s.tolist(), time_s.tolist()
     for f in flights:
         takeoff = not f.open_start
-        sense = 'down' if rate_m_s[f.start] < down else 'up'
+        sense = 'down' if rates[f.start] < down else 'up'
         level_since = None
         for k in range(f.start, f.end + 1):
-            h, v = height_m[k], rate_m_s[k]
+            h, v = heights[k], rates[k]
             climbing, descending = v > up, v < down
             if climbing:
                 sense = 'up'
@@ -399,10 +401,10 @@ def label_phases(time_s: np.ndarray, height_m: np.ndarray, rate_m_s: np.ndarray,
                 if climbing or descending or h < 100.0:
                     level_since = None
                 elif level_since is None:
-                    level_since = time_s[k]
+                    level_since = times[k]
                 if (h >= rules.takeoff_top_m or (descending and h >= 100.0)
                         or (level_since is not None
-                            and time_s[k] - level_since >= rules.level_off_s)):
+                            and times[k] - level_since >= rules.level_off_s)):
                     takeoff = False
                 else:
                     labels[k] = 'takeoff'
