@@ -80,6 +80,7 @@ __all__ = [  # the settings names are re-exported from .settings
 #: Buffered intervals that force a flush (bounds the buffer's memory).
 MAX_PENDING_INTERVALS = 8192
 _SEASON_AUTO = SEASON_AUTO
+_SEASON_INDEX = {s: i for i, s in enumerate(SEASONS)}  # SEASONS.index as a lookup
 
 
 class EngineTracker:
@@ -251,14 +252,15 @@ class EngineTracker:
 
     def _make_held_key(self) -> tuple[float, ...] | None:
         """(airport, season, phase indices, altitude, Mach or NaN, N1) of the held values."""
-        if self.phase is None or self.altitude_m is None or self.n1_pct is None:
+        phase, altitude_m, n1_pct = self.phase, self.altitude_m, self.n1_pct
+        if phase is None or altitude_m is None or n1_pct is None:
             return None
         season = self.season
         if season is None:
             return None
-        mach = math.nan if self.mach is None else self.mach
-        key = (self.layer1.airport_index[self.airport], SEASONS.index(season),
-               PHASE_INDEX[self.phase], self.altitude_m, mach, self.n1_pct)
+        mach = self.mach
+        key = (self.layer1.airport_index[self.airport], _SEASON_INDEX[season],
+               PHASE_INDEX[phase], altitude_m, math.nan if mach is None else mach, n1_pct)
         self._held_key = key
         return key
 
