@@ -92,20 +92,30 @@ def ensure_bag(work: Path, flights: int) -> Path:
     return bag
 
 
-def raw_iteration(bag: Path) -> tuple[int, float]:
-    """Messages and seconds for rosbags AnyReader + deserialize over the whole bag."""
+def _clock() -> tuple[float, float]:
+    """(wall, CPU of this process) [s]: subtract two readings for an interval."""
+    return time.perf_counter(), time.process_time()
+
+
+def _since(start: tuple[float, float]) -> tuple[float, float]:
+    now = _clock()
+    return now[0] - start[0], now[1] - start[1]
+
+
+def raw_iteration(bag: Path) -> tuple[int, tuple[float, float]]:
+    """Messages and (wall, CPU) seconds for rosbags AnyReader + deserialize over the bag."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
-    t = time.perf_counter()
+    t = _clock()
     n = 0
     with AnyReader([bag], default_typestore=store) as reader:
         deserialize = reader.deserialize
         for conn, _stamp, raw in reader.messages(connections=reader.connections):
             deserialize(raw, conn.msgtype)
             n += 1
-    return n, time.perf_counter() - t
+    return n, _since(t)
 
 
 def _tracker() -> Any:
@@ -120,54 +130,56 @@ def _tracker() -> Any:
                          SurrogateMassFlow(engine.mass_flow), TrackerConfig())
 
 
-def per_sample_replay(bag: Path) -> tuple[Any, int, float]:
-    """Every sample through ``EngineTracker.submit``; (tracker, messages, seconds)."""
+def per_sample_replay(bag: Path) -> tuple[Any, int, tuple[float, float]]:
+    """Every sample through ``EngineTracker.submit``; (tracker, messages, (wall, CPU) s)."""
     from hpcfoul_ros.bag import iter_bag_samples
 
     tracker = _tracker()
-    t = time.perf_counter()
+    t = _clock()
     submit = tracker.submit
     n = 0
     for topic, stamp, value in iter_bag_samples(bag):
         submit(topic, stamp, value)
         n += 1
     tracker.to_dict()
-    return tracker, n, time.perf_counter() - t
+    return tracker, n, _since(t)
 
 
-def submit_only(bag: Path, block: int = 200_000) -> tuple[Any, int, float]:
+def submit_only(bag: Path, block: int = 200_000) -> tuple[Any, int, tuple[float, float]]:
     """``EngineTracker.submit`` alone: samples read ``block`` at a time, only the calls
-    (and the final flush) timed; (tracker, messages, seconds)."""
+    (and the final flush) timed; (tracker, messages, (wall, CPU) s)."""
     from hpcfoul_ros.bag import iter_bag_samples
 
     tracker = _tracker()
     submit = tracker.submit
     samples = iter_bag_samples(bag)
-    n, seconds = 0, 0.0
+    n, wall, cpu = 0, 0.0, 0.0
     while rows := list(itertools.islice(samples, block)):
-        t = time.perf_counter()
+        t = _clock()
         for topic, stamp, value in rows:
             submit(topic, stamp, value)
-        seconds += time.perf_counter() - t
-        n += len(rows)
-    t = time.perf_counter()
+        dt = _since(t)
+        wall, cpu, n = wall + dt[0], cpu + dt[1], n + len(rows)
+    t = _clock()
     tracker.to_dict()
-    return tracker, n, seconds + time.perf_counter() - t
+    dt = _since(t)
+    return tracker, n, (wall + dt[0], cpu + dt[1])
 
 
-def columnar_replay(bag: Path) -> tuple[Any, int, float]:
-    """Chunks of columns through ``EngineTracker.submit_chunk``; (tracker, messages, s)."""
+def columnar_replay(bag: Path) -> tuple[Any, int, tuple[float, float]]:
+    """Chunks of columns through ``EngineTracker.submit_chunk``; (tracker, messages,
+    (wall, CPU) s)."""
     from hpcfoul_ros.bag.columns import iter_bag_columns
 
     tracker = _tracker()
-    t = time.perf_counter()
+    t = _clock()
     n = 0
     for chunk in iter_bag_columns(bag):
         n += len(chunk)
         for _ in tracker.submit_chunk(chunk):
             pass
     tracker.to_dict()
-    return tracker, n, time.perf_counter() - t
+    return tracker, n, _since(t)
 
 
 def numbers(tracker: Any) -> dict[str, Any]:
@@ -187,15 +199,15 @@ def same_numbers(a: dict[str, Any], b: dict[str, Any]) -> bool:
     return all(abs(x - y) <= 1e-12 * abs(x) for x, y in zip(a['doses_mg'], b['doses_mg']))
 
 
-def offline_replay(bag: Path) -> tuple[dict[str, Any], float]:
-    """The ``hpcfoul replay BAG`` command path in-process; (its JSON object, seconds)."""
+def offline_replay(bag: Path) -> tuple[dict[str, Any], tuple[float, float]]:
+    """The ``hpcfoul replay BAG`` command path in-process; (its JSON object, (wall, CPU) s)."""
     from hpcfoul_ros.cli.main import build_parser
 
     args = build_parser().parse_args(['replay', str(bag), '--json'])
-    t = time.perf_counter()
+    t = _clock()
     out = args.func(args)
     json.dumps(out, default=str)  # the command prints this
-    return out, time.perf_counter() - t
+    return out, _since(t)
 
 
 def _proc_status_mb(pid: int) -> dict[str, float]:
@@ -330,7 +342,7 @@ def child(bag: Path, paths: list[str]) -> dict[str, Any]:
                 ref = res['numbers'] = got
             res.setdefault('consistent', True)
             res['consistent'] = res['consistent'] and same_numbers(ref, got)
-        res[name] = {'seconds': t, 'messages': n}
+        res[name] = {'seconds': t[0], 'messages': n, 'cpu_seconds': t[1]}
     return res
 
 
@@ -347,24 +359,30 @@ def compare(big: Path, repeat: int, baseline_rev: str | None) -> dict[str, Any]:
         tmp = Path(tempfile.mkdtemp(prefix='bench-replay-'))
         trees['baseline'] = extract_tree(baseline_rev, tmp / 'baseline')
     runs: dict[str, list[dict[str, Any]]] = {k: [] for k in trees}
+    raw: list[dict[str, Any]] = []
+    tracked = ','.join(p for p in PATHS if p != 'raw')
     try:
         for r in range(repeat):
+            raw.append(run_json(ROOT, [script, '--child', str(big), '--paths', 'raw'])['raw'])
             for name, tree in trees.items():
-                paths = [p for p in PATHS if p != 'raw' or name == 'now']
                 t = time.perf_counter()
                 runs[name].append(run_json(tree, [script, '--child', str(big),
-                                                  '--paths', ','.join(paths)]))
+                                                  '--paths', tracked]))
                 print(f'  repeat {r + 1}/{repeat} {name}: {time.perf_counter() - t:.1f} s, '
                       f'load {os.getloadavg()[0]:.2f}', file=sys.stderr)
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
+    for x, y in zip(runs['now'], raw):
+        x['raw'] = y
     res: dict[str, Any] = {}
     for name, rs in runs.items():
         best = {p: min(x[p]['seconds'] for x in rs) for p in PATHS if p in rs[0]}
+        cpu = {p: min(x[p]['cpu_seconds'] for x in rs) for p in best}
         msgs = {p: rs[0][p]['messages'] for p in best}
-        res[name] = {'seconds': best, 'messages': msgs,
+        res[name] = {'seconds': best, 'cpu_seconds': cpu, 'messages': msgs,
                      'rate': {p: msgs[p] / best[p] for p in best},
+                     'cpu_rate': {p: msgs[p] / cpu[p] for p in best},
                      'numbers': rs[0]['numbers'],
                      'consistent': all(x['consistent'] and same_numbers(rs[0]['numbers'],
                                                                         x['numbers'])
@@ -440,14 +458,18 @@ def main(argv: list[str] | None = None) -> int:
     if 'baseline' in cmp:
         base = cmp['baseline']
         ratios = {p: rate[p] / base['rate'][p] for p in base['rate']}
+        cpu_ratios = {p: now['cpu_rate'][p] / base['cpu_rate'][p] for p in base['rate']}
         same = bool(base['consistent'] and same_numbers(now['numbers'], base['numbers']))
         result.update({'baseline_rev': base['rev'], 'baseline_commit': base['commit'],
                        'baseline_samples_per_s': base['rate'],
                        'baseline_seconds': base['seconds'],
-                       'now_over_baseline': ratios, 'same_numbers_as_baseline': same})
+                       'now_over_baseline': ratios, 'now_over_baseline_cpu': cpu_ratios,
+                       'cpu_seconds': now['cpu_seconds'],
+                       'baseline_cpu_seconds': base['cpu_seconds'],
+                       'same_numbers_as_baseline': same})
         for p, x in ratios.items():
             print(f'  {p:<10} now {rate[p]:.4g}/s  baseline {base["rate"][p]:.4g}/s  '
-                  f'now/baseline {x:.3f}', file=sys.stderr)
+                  f'now/baseline {x:.3f} (CPU time: {cpu_ratios[p]:.3f})', file=sys.stderr)
         print(f'  same numbers as {base["rev"]} ({base["commit"]}): {same}', file=sys.stderr)
         ok = ok and same
     if not args.no_node:
