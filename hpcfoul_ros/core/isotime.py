@@ -49,7 +49,8 @@ def _codes(texts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if n == 0 or width == 0:
         return np.zeros((n, 1), np.uint8), np.zeros(n, 'S1')
     raw = a.view(np.uint32 if a.dtype.kind == 'U' else np.uint8).reshape(n, width)
-    codes = np.where(raw > 127, 1, raw).astype(np.uint8)
+    over = raw > 127
+    codes = (np.where(over, 1, raw) if over.any() else raw).astype(np.uint8)
     digit = (codes >= 48) & (codes <= 57)
     layout = np.where(digit, np.uint8(48), codes)
     return codes, layout.view(f'S{width}').reshape(n)
@@ -95,7 +96,10 @@ def _parse(texts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     n = codes.shape[0]
     seconds, frac_ns = np.zeros(n, np.int64), np.zeros(n, np.int64)
     bad = np.ones(n, dtype=bool)
-    distinct, inverse = np.unique(layout, return_inverse=True)
+    if n and bool((layout == layout[0]).all()):  # the usual file: one layout
+        distinct, inverse = layout[:1], np.zeros(n, np.int64)
+    else:
+        distinct, inverse = np.unique(layout, return_inverse=True)
     for k, pattern in enumerate(distinct.tolist()):
         m = _LAYOUT.fullmatch(pattern.decode('ascii', 'replace'))
         if m is None:
