@@ -302,10 +302,18 @@ class ChainKernel:
     def d_overall(self, stator_kg: np.ndarray, rotor_kg: np.ndarray,
                   out: np.ndarray | None = None) -> np.ndarray:
         """Normalised deterioration delta_eta / delta_eta_inf in [0, 1], (E,) [-]."""
-        de = self.delta_eta(stator_kg, rotor_kg, out)
-        de /= self.delta_eta_inf
-        de += 0.0  # a clean state's 0 / (< 0) is -0.0; d_overall is >= 0
-        return de
+        return self.d_overall_of(self.delta_eta(stator_kg, rotor_kg, out), out)
+
+    def d_overall_of(self, delta_eta: np.ndarray | float,
+                     out: np.ndarray | None = None) -> np.ndarray:
+        """d_overall of a known ``delta_eta``: delta_eta / delta_eta_inf in [0, 1] [-].
+
+        The one place of the formula (the model, the engine batch and :meth:`d_overall`
+        call it); ``out`` (may be ``delta_eta`` itself) receives it in place.
+        """
+        d = np.divide(delta_eta, self.delta_eta_inf, out=out)
+        d += 0.0  # a clean state's 0 / (< 0) is -0.0; d_overall is >= 0
+        return d
 
     def captured_kg(self, stator_kg: np.ndarray, rotor_kg: np.ndarray) -> np.ndarray:
         """Mass on all blades of the four stages, (E,) [kg] (from (4, E) masses)."""

@@ -156,7 +156,7 @@ class Fleet:
     # -- stepping ------------------------------------------------------------------------
     def _refresh(self) -> None:
         self.kernel.performance(self._s, self._r, self.eta_hpc, self.f, self.d, self.delta_eta)
-        np.divide(self.delta_eta, self.kernel.delta_eta_inf, out=self.d_overall)
+        self.kernel.d_overall_of(self.delta_eta, out=self.d_overall)
 
     def step(self, dose_kg: np.ndarray | float) -> None:
         """Apply one flight to every engine.
@@ -184,7 +184,7 @@ class Fleet:
                   self.delta_eta)
         self.exit_dose_kg += exit_all
         self.inlet_dose_kg += dose
-        np.divide(self.delta_eta, k.delta_eta_inf, out=self.d_overall)
+        k.d_overall_of(self.delta_eta, out=self.d_overall)
         self.cycles += 1
         self._tracker.update(self.d_overall)
         if hist is not None:

@@ -80,7 +80,7 @@ class ChainModel:
         eta = self.kernel.performance(sm, rm, None, f, d, delta)
         return Performance(f.T.reshape(lead + (N_STAGES,)), d.T.reshape(lead + (N_STAGES,)),
                            eta.reshape(lead), delta.reshape(lead),
-                           (delta / self.delta_eta_inf + 0.0).reshape(lead))
+                           self.kernel.d_overall_of(delta).reshape(lead))
 
     def run(self, doses_kg: np.ndarray, stator_kg: np.ndarray | None = None,
             rotor_kg: np.ndarray | None = None) -> dict[str, np.ndarray]:
@@ -279,9 +279,8 @@ class HpcFoulingModel:
             eta = kern.advance(s, r, dose_kg, dose_kg, None, f, d, de)[1]
             key = (tuple(s[:, 0].tolist()), tuple(r[:, 0].tolist()))
         delta = float(de[0])
-        # + 0.0: a clean state's 0 / delta_eta_inf (< 0) is -0.0; d_overall is >= 0
         cached = (self.chain, key, Performance(f[:, 0], d[:, 0], float(eta[0]), delta,
-                                               delta / self.chain.delta_eta_inf + 0.0))
+                                               float(kern.d_overall_of(de)[0])))
         self._perf_cache = cached
         return cached
 
