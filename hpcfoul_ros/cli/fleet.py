@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..core.chain.environment import SEASONS
+from ..core.constants import N_DEPOSITION_STAGES
 from ..core.drivers.engine_batch import MILESTONE_LEVELS, Fleet, FleetSummary
 from ..core.drivers.scenarios import SeasonWindowDoses, season_doses_kg
 from ..core.errors import HpcFoulError
@@ -35,14 +36,15 @@ __all__ = ['ENGINE_COLUMNS', 'HISTORY_COLUMNS', 'cmd_fleet', 'register']
 MAX_ENGINES = 10_000_000
 MAX_FLIGHTS = 10_000_000
 NAMES = tuple(f'N{lv}' for lv in MILESTONE_LEVELS)
+_STAGES = range(1, N_DEPOSITION_STAGES + 1)
 ENGINE_COLUMNS = (['engine', 'airport', 'start_season', *NAMES, 'eta_hpc', 'delta_eta',
                    'd_overall']
-                  + [f'stator_mg_{j}' for j in range(1, 5)]
-                  + [f'rotor_mg_{j}' for j in range(1, 5)]
+                  + [f'stator_mg_{j}' for j in _STAGES]
+                  + [f'rotor_mg_{j}' for j in _STAGES]
                   + ['inlet_dose_mg', 'exit_dose_mg'])
 HISTORY_COLUMNS = (['engine', 'cycle', 'dose_mg', 'eta_hpc', 'delta_eta', 'd_overall']
-                   + [f'stator_mg_{j}' for j in range(1, 5)]
-                   + [f'rotor_mg_{j}' for j in range(1, 5)] + ['exit_dose_mg'])
+                   + [f'stator_mg_{j}' for j in _STAGES]
+                   + [f'rotor_mg_{j}' for j in _STAGES] + ['exit_dose_mg'])
 
 
 def _count(name: str, value: int, high: int) -> int:

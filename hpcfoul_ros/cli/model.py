@@ -88,9 +88,10 @@ def read_dose_csv(path: str | Path) -> np.ndarray:
     return arr
 
 
+_STAGES = range(1, N_DEPOSITION_STAGES + 1)
 CHAIN_COLUMNS = (['cycle', 'dose_mg', 'eta_hpc', 'delta_eta', 'd_overall']
-                 + [f'stator_mg_{j}' for j in range(1, 5)] + [f'rotor_mg_{j}' for j in range(1, 5)]
-                 + [f'f_{j}' for j in range(1, 5)] + [f'd_{j}' for j in range(1, 5)]
+                 + [f'stator_mg_{j}' for j in _STAGES] + [f'rotor_mg_{j}' for j in _STAGES]
+                 + [f'f_{j}' for j in _STAGES] + [f'd_{j}' for j in _STAGES]
                  + ['exit_dose_mg'])
 
 
@@ -136,7 +137,7 @@ def cmd_chain(args: argparse.Namespace) -> dict[str, Any]:
         print(f'{doses.size} flights, total inlet dose {doses.sum():.1f} mg')
         print(f'  eta_HPC {last["eta_hpc"]:.5f}  delta_eta {last["delta_eta"]:.6f}  '
               f'd_overall {last["d_overall"]:.4f}')
-        for j in range(1, 5):
+        for j in _STAGES:
             print(f'  stage {j}: stator {last[f"stator_mg_{j}"]:.2f} mg/blade, rotor '
                   f'{last[f"rotor_mg_{j}"]:.2f} mg/blade, f {last[f"f_{j}"]:.4f}')
         if args.out:

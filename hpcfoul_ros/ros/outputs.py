@@ -24,6 +24,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from ..core.chain.flight_profile import PHASES
+from ..core.constants import N_DEPOSITION_STAGES
 from ..core.streaming.health import format_value
 from ..core.streaming.tracker import EngineTracker
 
@@ -91,7 +92,7 @@ def build_diagnostics(prefix: str, engine_id: str, tracker: EngineTracker, stamp
                             ('d_overall', res.d_overall), ('cycles', st.cycles),
                             ('cycles_to_threshold', tracker.cycles_to_threshold()),
                             ('washes', len(st.washes)), *efficiency_extra])]
-    for j in range(4):
+    for j in range(N_DEPOSITION_STAGES):
         statuses.append(_status(0, f'{prefix}: stage {j + 1} deposition',
                                 f'f = {res.f[j]:.4f}', engine_id, [
                                     ('stator_mg_per_blade', res.stator_mg[j]),
@@ -113,12 +114,13 @@ def build_diagnostics(prefix: str, engine_id: str, tracker: EngineTracker, stamp
 
 
 def deposition_msg(tracker: EngineTracker) -> Float64MultiArray:
-    """``~/stage_deposition``: 4 stages x (stator, rotor) [mg per blade], labelled layout."""
+    """``~/stage_deposition``: the fouled stages x (stator, rotor) [mg per blade], labelled."""
     res = tracker.result()
+    n = N_DEPOSITION_STAGES
     msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label='stage', size=4, stride=8),
+    msg.layout.dim = [MultiArrayDimension(label='stage', size=n, stride=2 * n),
                       MultiArrayDimension(label='stator_rotor_mg_per_blade', size=2, stride=2)]
-    msg.data = [float(x) for j in range(4) for x in (res.stator_mg[j], res.rotor_mg[j])]
+    msg.data = [float(x) for j in range(n) for x in (res.stator_mg[j], res.rotor_mg[j])]
     return msg
 
 
