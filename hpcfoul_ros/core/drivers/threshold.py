@@ -25,9 +25,9 @@ __all__ = ['HORIZON_FLIGHTS', 'cycles_to_threshold', 'flights_to_threshold', 'wa
 
 # Horizon of the deterministic search [flights]: beyond it the answer is ``inf``. At 4
 # flights a day 10,000,000 flights are ~6,800 years, so ``inf`` means "never" in practice;
-# the doubling-then-bisection search costs log2 of it (24 levels), not a walk.
+# the doubling-then-bracketing search costs a few kernel calls, not a walk.
 HORIZON_FLIGHTS = 10_000_000
-_BISECTION_LEVELS = 6  # bisection levels evaluated per kernel call (63 points a row)
+_SPLIT = 64  # each bracket step splits (lo, hi] at 63 points in one kernel call
 _CHUNK = 1024  # columns searched together (x 63 points: ~65k kernel columns, ~4 MB a buffer)
 
 
@@ -74,9 +74,10 @@ def flights_to_threshold(kernel: ChainKernel, stator_kg: np.ndarray, rotor_kg: n
     -----
     When the Layer-2 clips cannot bind (:attr:`DepositionConstants.path_independent`)
     k flights leave the state one flight of their summed dose leaves, so the first due
-    flight is found exactly by doubling, then bisection on the cumulative dose (the
-    points of the next levels evaluated in one kernel call for all columns); otherwise
-    all columns fly one flight per kernel call to the horizon. Both through the kernel.
+    flight is found exactly on the cumulative dose: doubling, then brackets split 64 ways
+    (63 points per column in one kernel call, for all columns together; the same answer
+    as a bisection, the event being monotone in the flight count); otherwise all columns
+    fly one flight per kernel call to the horizon. Both through the kernel.
     """
     n_st = N_DEPOSITION_STAGES
     s0 = np.ascontiguousarray(np.asarray(stator_kg, float).reshape(n_st, -1))
@@ -148,28 +149,18 @@ def _bisect(kernel: ChainKernel, s0: np.ndarray, r0: np.ndarray, dose: np.ndarra
     while none.any():
         lo[none], hi[none] = hi[none], hi[none] * 2
         none[none] = ~due_after(rows[none], hi[none, None])[:, 0]
+    grid = np.arange(1, _SPLIT)
     while True:
         act = np.flatnonzero(hi - lo > 1)  # not due after lo flights, due after hi
         if act.size == 0:
             break
-        a, b = lo[act, None], hi[act, None]
-        levels = []
-        for _ in range(_BISECTION_LEVELS):  # every midpoint the next levels could visit
-            mid = (a + b) // 2
-            levels.append(mid)
-            a, b = (np.stack([a, mid], axis=2).reshape(act.size, -1),
-                    np.stack([mid, b], axis=2).reshape(act.size, -1))
-        points = np.concatenate(levels, axis=1)
+        a, width = lo[act, None], (hi - lo)[act, None]
+        points = a + width * grid // _SPLIT  # lo <= point < hi, every integer if narrow
         due = due_after(rows[act], points)
-        node = np.zeros(act.size, dtype=np.int64)
-        at = np.arange(act.size)
-        for level in range(_BISECTION_LEVELS):
-            col = (1 << level) - 1 + node
-            mid, d = points[at, col], due[at, col]
-            open_ = hi[act] - lo[act] > 1
-            hi[act] = np.where(open_ & d, mid, hi[act])
-            lo[act] = np.where(open_ & ~d, mid, lo[act])
-            node = 2 * node + (~d)
+        # due is monotone in the flight count: the first due point closes the bracket
+        # from above, the last one not due from below.
+        hi[act] = np.where(due, points, hi[act, None]).min(axis=1)
+        lo[act] = np.where(due, a, points).max(axis=1)
     out[rows] = hi
     return out
 
