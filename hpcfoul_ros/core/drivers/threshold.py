@@ -83,7 +83,11 @@ def flights_to_threshold(kernel: ChainKernel, stator_kg: np.ndarray, rotor_kg: n
     s0 = np.ascontiguousarray(np.asarray(stator_kg, float).reshape(n_st, -1))
     r0 = np.ascontiguousarray(np.asarray(rotor_kg, float).reshape(n_st, -1))
     n = s0.shape[1]
-    dose = np.array(np.broadcast_to(np.asarray(dose_kg, float), (n,)))
+    try:
+        dose = np.array(np.broadcast_to(np.asarray(dose_kg, float), (n,)))
+    except ValueError as err:
+        raise HpcFoulError(f'dose_kg: expected one dose or one per state column ({n}), got '
+                           f'shape {np.shape(dose_kg)}') from err
     if not np.all(np.isfinite(dose) & (dose >= 0.0)):
         raise HpcFoulError('dose_kg: outside the valid range [0, inf) (finite)')
     thr = check_range('threshold_delta_eta', threshold_delta_eta, 0.0, 1.0,
@@ -104,7 +108,7 @@ def flights_to_threshold(kernel: ChainKernel, stator_kg: np.ndarray, rotor_kg: n
     live = np.flatnonzero(~now & (dose > 0.0))
     if live.size == 0:
         return out
-    search = _bisect if kernel.constants.path_independent else _walk
+    search = _bracket if kernel.constants.path_independent else _walk
     for lo in range(0, live.size, _CHUNK):
         cols = live[lo:lo + _CHUNK]
         out[cols] = search(kernel, np.ascontiguousarray(s0[:, cols]),
@@ -121,7 +125,7 @@ def _cumulative(sched: np.ndarray | None, k: np.ndarray) -> np.ndarray:
     return np.where(k <= size, csum[np.minimum(k, size)], csum[size] + (k - size) * sched[-1])
 
 
-def _bisect(kernel: ChainKernel, s0: np.ndarray, r0: np.ndarray, dose: np.ndarray,
+def _bracket(kernel: ChainKernel, s0: np.ndarray, r0: np.ndarray, dose: np.ndarray,
             thr: float, horizon: int, sched: np.ndarray | None) -> np.ndarray:
     n = dose.size
 
