@@ -7,6 +7,7 @@ Coarse grids keep these tests fast; the full grid runs in ``hpcfoul calibrate``
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -212,16 +213,15 @@ def test_calibration_errors(setup, tmp_path):
 
 
 def test_reference_trajectory_from_csv(tmp_path):
-    text = (tmp_path / 'x').parent / 'ref.csv'
-    text.write_text('cycle,d_overall,weight\n100,0.27,1\n500,0.75,2\n')
+    (tmp_path / 'ref.csv').write_text('cycle,d_overall,weight\n100,0.27,1\n500,0.75,2\n')
     shipped = (cal.load_calibration_config().source)
-    yaml_text = open(shipped, encoding='utf-8').read()
+    yaml_text = Path(shipped).read_text(encoding='utf-8')
     start = yaml_text.index('  reference_trajectory:')
     yaml_text = yaml_text[:start] + '  reference_trajectory:\n    csv: ref.csv\n'
     (tmp_path / 'cal.yaml').write_text(yaml_text)
     cfg = cal.load_calibration_config(tmp_path / 'cal.yaml')
     assert_allclose(cfg.reference_cycles, [100, 500])
     assert_allclose(cfg.reference_weights, [1, 2])
-    text.write_text('cycle,d_overall\n100,1.5\n')
+    (tmp_path / 'ref.csv').write_text('cycle,d_overall\n100,1.5\n')
     with pytest.raises(HpcFoulError, match=r'd_overall\[0\].*outside the valid range'):
         cal.load_calibration_config(tmp_path / 'cal.yaml')
