@@ -83,7 +83,7 @@ def cmd_fleet(args: argparse.Namespace) -> dict[str, Any]:
                   for a in airports}
     rng = np.random.default_rng(args.seed)
     airport_idx = np.arange(n_eng) % len(airports)
-    start = rng.integers(4, size=n_eng)
+    start = rng.integers(len(SEASONS), size=n_eng)
     table = np.array([[by_airport[a][s] for s in SEASONS] for a in airports])[airport_idx]
     schedule = SeasonWindowDoses(table, start, args.flights_per_season)
     fleet = Fleet(n_eng, chain=setup.chain, history=args.history)
