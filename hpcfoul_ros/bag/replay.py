@@ -36,7 +36,8 @@ pace=..., operators_units=...).run(samples)`` (or ``.run_chunks(chunks)``) ``-> 
   sleep for a real-time replay.
 * ``operators_units(delta_eta)``: the setup's conversion to ``egt_margin_loss_K`` and
   ``fuel_burn_increase_pct`` (:meth:`hpcfoul_ros.core.model_setup.ModelSetup.operators_units`,
-  docs/design.md s.11), applied to each completed flight's ``delta_eta``; None = NaN.
+  docs/design.md s.11), applied to the completed flights' ``delta_eta`` as one array when
+  the run ends (so the records carry them once ``run`` returns); None = NaN.
 
 ``ReplayOutcome``: ``flights`` (one :class:`FlightRecord` per flight completed in this run:
 ``cycle``, ``dose_mg``, ``touchdown_ns``, ``eta_hpc``, ``delta_eta``, ``egt_margin_loss_K``,
@@ -52,8 +53,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
+
+import numpy as np
 
 from ..core.drivers.model import FlightResult
 from .replay_cursor import ReplayCursor, Sample
@@ -119,7 +122,7 @@ class ReplayDriver:
                  on_touchdown: Callable[[FlightResult, int], Any] | None = None,
                  after: Callable[[int, bool], Any] | None = None,
                  pace: Callable[[int], Any] | None = None,
-                 operators_units: Callable[[float], Mapping[str, float]] | None = None,
+                 operators_units: Callable[[np.ndarray], Mapping[str, Any]] | None = None,
                  ) -> None:
         self.tracker = tracker
         self.operators_units = operators_units
@@ -129,20 +132,18 @@ class ReplayDriver:
         self.after = after
         self.pace = pace
         self.outcome = ReplayOutcome()
+        self._priced = 0  # flights whose operators' units are filled (at the run's end)
 
     # -------------------------------------------------------------- touchdown
     def _touched(self, result: FlightResult, stamp_ns: int, position: int | None = None,
                  tail: tuple[int | None, int] | None = None) -> None:
         tr = self.tracker
         last = tr.flights[-1]
-        delta_eta = float(result.delta_eta)
-        units = self.operators_units(delta_eta) if self.operators_units is not None else {}
         self.outcome.flights.append(FlightRecord(
             cycle=int(result.cycle), dose_mg=float(result.dose_mg), touchdown_ns=int(stamp_ns),
-            eta_hpc=float(result.eta_hpc), delta_eta=delta_eta,
+            eta_hpc=float(result.eta_hpc), delta_eta=float(result.delta_eta),
             d_overall=float(result.d_overall), airport=last.get('airport'),
-            season=last.get('season'),
-            **{k: float(v) for k, v in units.items()}))
+            season=last.get('season')))
         if self.checkpoint is not None:
             self.checkpoint(self.cursor.record(False, tr.last_stamp_ns, position, tail))
         if self.on_touchdown is not None:
@@ -181,10 +182,20 @@ class ReplayDriver:
 
     def _finish(self) -> ReplayOutcome:
         out = self.outcome
+        self._price(out.flights)
         out.skipped = self.cursor.skipped
         out.last_stamp_ns = self.tracker.last_stamp_ns
         out.record = self.cursor.record(True, self.tracker.last_stamp_ns)
         return out
+
+    def _price(self, flights: list[FlightRecord]) -> None:
+        """Fill the operators' units of the flights not yet priced, in one array call."""
+        start, self._priced = self._priced, len(flights)
+        if self.operators_units is None or start >= len(flights):
+            return
+        units = self.operators_units(np.array([f.delta_eta for f in flights[start:]]))
+        for k, f in enumerate(flights[start:], start):
+            flights[k] = replace(f, **{name: float(v[k - start]) for name, v in units.items()})
 
     def _chunk(self, chunk: Any) -> None:
         cursor, out, tr = self.cursor, self.outcome, self.tracker
