@@ -78,9 +78,10 @@ def encode_column(msgtype: str, values: Sequence[object] | np.ndarray,
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """CDR bytes of a whole column of one :data:`ENCODERS` type, as the scalar encoders give.
 
-    Returns ``(data, start, size)``: the payloads one after the other (uint8) and each
-    payload's offset and length in ``data`` (int64). Floats are packed with numpy; a
-    String column encodes each distinct text once.
+    Returns ``(data, start, size)``: the payloads (uint8) and each value's payload offset
+    and length in ``data`` (int64). Floats are packed with numpy, one payload per value, one
+    after the other; a String column encodes each distinct text once and its equal values
+    share that payload.
 
     Raises
     ------
@@ -88,28 +89,27 @@ def encode_column(msgtype: str, values: Sequence[object] | np.ndarray,
         A Float32 value beyond the float32 range (as :func:`struct.pack` refuses it).
     """
     if msgtype == 'std_msgs/msg/String':
-        cache: dict[object, bytes] = {}
-        parts = []
-        for v in values:
-            b = cache.get(v)
-            if b is None:
-                b = cache[v] = encode_string(v)  # type: ignore[arg-type]
-            parts.append(b)
-        size = np.fromiter((len(b) for b in parts), dtype=np.int64, count=len(parts))
-        data = np.frombuffer(b''.join(parts), dtype=np.uint8)
-    else:
-        if msgtype not in ENCODERS:
-            raise KeyError(msgtype)
-        rec_type = _F64_REC if msgtype == 'std_msgs/msg/Float64' else _F32_REC
-        f64 = np.asarray(values, dtype=np.float64).reshape(-1)
-        rec = np.zeros(f64.size, dtype=rec_type)
-        rec['enc'] = CDR_LE
-        with np.errstate(over='ignore'):
-            rec['value'] = f64
-        if rec_type is _F32_REC and np.any(np.isinf(rec['value']) & np.isfinite(f64)):
-            raise OverflowError('float too large to pack as a std_msgs/msg/Float32')
-        size = np.full(f64.size, rec_type.itemsize, dtype=np.int64)
-        data = rec.view(np.uint8).reshape(-1)
+        texts = list(dict.fromkeys(values))  # each distinct text once, first-seen order
+        code = {t: i for i, t in enumerate(texts)}
+        parts = [encode_string(t) for t in texts]  # type: ignore[arg-type]
+        one_size = np.array([len(b) for b in parts], dtype=np.int64)
+        one_start = np.zeros(one_size.size, dtype=np.int64)
+        np.cumsum(one_size[:-1], out=one_start[1:])
+        which = np.fromiter(map(code.__getitem__, values), dtype=np.int64, count=len(values))
+        return (np.frombuffer(b''.join(parts), dtype=np.uint8), one_start[which],
+                one_size[which])
+    if msgtype not in ENCODERS:
+        raise KeyError(msgtype)
+    rec_type = _F64_REC if msgtype == 'std_msgs/msg/Float64' else _F32_REC
+    f64 = np.asarray(values, dtype=np.float64).reshape(-1)
+    rec = np.zeros(f64.size, dtype=rec_type)
+    rec['enc'] = CDR_LE
+    with np.errstate(over='ignore'):
+        rec['value'] = f64
+    if rec_type is _F32_REC and np.any(np.isinf(rec['value']) & np.isfinite(f64)):
+        raise OverflowError('float too large to pack as a std_msgs/msg/Float32')
+    size = np.full(f64.size, rec_type.itemsize, dtype=np.int64)
+    data = rec.view(np.uint8).reshape(-1)
     start = np.zeros(size.size, dtype=np.int64)
     np.cumsum(size[:-1], out=start[1:])
     return data, start, size

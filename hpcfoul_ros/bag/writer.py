@@ -79,12 +79,36 @@ _CHUNK_LIMIT = 2**20  # rosbags closes a chunk after the message that passes 1 M
 _INDEX_ENTRY = np.dtype([('log_time', '<u8'), ('offset', '<u8')])
 
 
-def _spread(starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
-    """Byte positions ``starts[k] .. starts[k] + sizes[k] - 1`` of every k, concatenated."""
-    total = int(sizes.sum())
-    before = np.zeros(sizes.size, dtype=np.int64)
-    np.cumsum(sizes[:-1], out=before[1:])
-    return np.repeat(starts - before, sizes) + np.arange(total, dtype=np.int64)
+def _windows(buf: np.ndarray, width: int) -> np.ndarray:
+    """Every ``width``-byte window of the uint8 array ``buf`` (window i starts at byte i), as
+    one ``V{width}`` item each: a view, so a gather or scatter moves whole payloads."""
+    return np.ndarray((buf.size - width + 1,), dtype=f'V{width}', buffer=buf, strides=(1,))
+
+
+def _records(stamp: np.ndarray, data: np.ndarray, start: np.ndarray, size: np.ndarray,
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """MCAP Message records of every message k, one after the other, and each one's size:
+    the header (channel id 0, set by :meth:`_BlockMcap.write_block`) then the payload
+    ``data[start[k]:start[k] + size[k]]``. Built per payload size as numpy records (header
+    and payload of one size are one record type), so no per-byte index is made."""
+    hsize = _MSG_HEADER.itemsize
+    rec = size.astype(np.int64) + hsize
+    at = np.zeros(rec.size, dtype=np.int64)
+    np.cumsum(rec[:-1], out=at[1:])
+    out = np.empty(int(rec.sum()), dtype=np.uint8)
+    for width in np.unique(size).tolist():
+        pick = np.flatnonzero(size == width)
+        one = np.dtype([('h', _MSG_HEADER), ('p', f'V{width}')] if width else
+                       [('h', _MSG_HEADER)])
+        r = np.zeros(pick.size, dtype=one)
+        r['h']['op'] = 0x05
+        r['h']['length'] = width + hsize - 9
+        r['h']['log_time'] = stamp[pick]
+        r['h']['publish_time'] = stamp[pick]
+        if width:
+            r['p'] = _windows(data, width)[start[pick]]
+        _windows(out, width + hsize)[at[pick]] = r.view(f'V{width + hsize}')
+    return out, rec
 
 
 def _block_storage() -> Any:
@@ -108,45 +132,37 @@ def _block_storage() -> Any:
 
         def write(self, connection: Any, timestamp: int, data: bytes | memoryview) -> None:
             buf = np.frombuffer(bytes(data), dtype=np.uint8)
-            self.write_block(np.array([connection.id]), np.array([timestamp]), buf,
-                             np.zeros(1, np.int64), np.array([buf.size]))
+            out, rec = _records(np.array([timestamp]), buf, np.zeros(1, np.int64),
+                                np.array([buf.size]))
+            self.write_block(np.array([connection.id]), np.array([timestamp]), out,
+                             np.zeros(1, np.int64), rec)
 
-        def write_block(self, channel: np.ndarray, stamp: np.ndarray, data: np.ndarray,
-                        start: np.ndarray, size: np.ndarray) -> None:
-            """Message k: channel ``channel[k]``, time ``stamp[k]``, payload
-            ``data[start[k]:start[k] + size[k]]``, in the order given."""
+        def write_block(self, channel: np.ndarray, stamp: np.ndarray, out: np.ndarray,
+                        at: np.ndarray, rec: np.ndarray) -> None:
+            """Message k: channel ``channel[k]``, time ``stamp[k]``, its :func:`_records`
+            record ``out[at[k]:at[k] + rec[k]]``, the records one after the other."""
             n = int(stamp.size)
-            rec = size.astype(np.int64) + _MSG_HEADER.itemsize
-            end = np.cumsum(rec)
+            lo = int(at[0])
+            out[at + 9] = channel & 0xFF  # the header's little-endian uint16 channel id
+            out[at + 10] = channel >> 8
+            end = at + rec - lo
             i = 0
             while i < n:
                 base = int(end[i - 1]) if i else 0
                 room = _CHUNK_LIMIT - self.chunk.bio.tell()
                 # the first message whose record ends beyond the limit closes the chunk
                 j = min(n, int(np.searchsorted(end, base + room, side='right')) + 1)
-                self._append(channel[i:j], stamp[i:j], data, start[i:j], size[i:j],
-                             rec[i:j])
+                self._append(channel[i:j], stamp[i:j], out[lo + base:lo + int(end[j - 1])],
+                             at[i:j] - (lo + base))
                 if self.chunk.bio.tell() > _CHUNK_LIMIT:
                     self.close_chunk()
                 i = j
 
-        def _append(self, channel: np.ndarray, stamp: np.ndarray, data: np.ndarray,
-                    start: np.ndarray, size: np.ndarray, rec: np.ndarray) -> None:
-            m = int(stamp.size)
-            at = np.zeros(m, dtype=np.int64)
-            np.cumsum(rec[:-1], out=at[1:])
-            head = np.zeros(m, dtype=_MSG_HEADER)
-            head['op'] = 0x05
-            head['length'] = rec - 9
-            head['channel'] = channel
-            head['log_time'] = stamp
-            head['publish_time'] = stamp
-            out = np.empty(int(rec.sum()), dtype=np.uint8)
-            hsize = _MSG_HEADER.itemsize
-            out[_spread(at, np.full(m, hsize, dtype=np.int64))] = head.view(np.uint8)
-            out[_spread(at + hsize, size)] = data[_spread(start, size)]
+        def _append(self, channel: np.ndarray, stamp: np.ndarray, out: np.ndarray,
+                    at: np.ndarray) -> None:
+            """Records ``out`` (message k's at byte ``at[k]``) into the open chunk."""
             offset = self.chunk.bio.tell() + at
-            self.chunk.bio.write(out.tobytes())
+            self.chunk.bio.write(out)
             lo, hi = int(stamp.min()), int(stamp.max())
             self.message_start_time = min(lo, self.message_start_time)
             self.message_end_time = max(hi, self.message_end_time)
@@ -346,7 +362,9 @@ class FlightBagWriter(BagWriter):
             size[pick] = col_size[row[pick]]
             parts.append(data)
             base += data.size
-        data = np.concatenate(parts)
+        out, rec = _records(stamp, np.concatenate(parts), start, size)
+        at = np.zeros(n, dtype=np.int64)
+        np.cumsum(rec[:-1], out=at[1:])
         ids, first = np.unique(which, return_index=True)
         cuts = sorted(zip(first.tolist(), ids.tolist()))
         conn_id = np.zeros(len(topics), dtype=np.int64)
@@ -355,8 +373,7 @@ class FlightBagWriter(BagWriter):
             topic, msgtype = topics[w]
             conn_id[w] = self.connection(topic, msgtype).id
             b = cuts[k + 1][0] if k + 1 < len(cuts) else n
-            storage.write_block(conn_id[which[a:b]], stamp[a:b], data, start[a:b],
-                                size[a:b])
+            storage.write_block(conn_id[which[a:b]], stamp[a:b], out, at[a:b], rec[a:b])
         for w in ids.tolist():
             self._writer.counts[int(conn_id[w])] += int(counts[w])
         self._writer.min_timestamp = min(int(stamp.min()), self._writer.min_timestamp)
