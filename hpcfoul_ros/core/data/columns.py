@@ -55,19 +55,11 @@ def number_column(name: str, values: Any) -> np.ndarray:
         return np.array(values, dtype=float)
     except (TypeError, ValueError):
         pass
-    if isinstance(values, np.ndarray) and values.dtype.kind == 'S':
-        values = values.astype(str)
-    out = np.empty(len(values))
-    for i, v in enumerate(values):
-        if _missing(v):
-            out[i] = np.nan
-            continue
-        try:
-            out[i] = float(v)
-        except (TypeError, ValueError):
-            raise HpcFoulError(f'column {name}: row {i + 1}: {str(v)[:40]!r} is not a '
-                               'number') from None
-    return out
+    return _cells(name, values, _number_cell, 'a number')
+
+
+def _number_cell(v: Any) -> float:
+    return float(v)  # TypeError / ValueError: not a number
 
 
 def _is_number(text: str) -> bool:
@@ -141,6 +133,21 @@ def boolean_column(name: str, values: Any) -> np.ndarray:
             i = int(np.flatnonzero(bad)[0])
             raise HpcFoulError(f'column {name}: row {i + 1}: {arr[i]!r} is not 0/1 or true/false')
         return arr
+    return _cells(name, values, _boolean_cell, '0/1 or true/false')
+
+
+def _boolean_cell(v: Any) -> float:
+    text = str(v).strip().lower()
+    if text in _TRUE:
+        return 1.0
+    if text in _FALSE:
+        return 0.0
+    return {1.0: 1.0, 0.0: 0.0}[float(text)]  # ValueError / KeyError: not a discrete
+
+
+def _cells(name: str, values: Any, cell: Any, expected: str) -> np.ndarray:
+    """A column parsed cell by cell: NaN for a missing cell, ``cell(v)`` otherwise; the
+    first cell ``cell`` refuses is named with its row and ``expected``."""
     if isinstance(values, np.ndarray) and values.dtype.kind == 'S':
         values = values.astype(str)
     out = np.empty(len(values))
@@ -148,17 +155,11 @@ def boolean_column(name: str, values: Any) -> np.ndarray:
         if _missing(v):
             out[i] = np.nan
             continue
-        text = str(v).strip().lower()
-        if text in _TRUE:
-            out[i] = 1.0
-        elif text in _FALSE:
-            out[i] = 0.0
-        else:
-            try:
-                out[i] = {1.0: 1.0, 0.0: 0.0}[float(text)]
-            except (ValueError, KeyError):
-                raise HpcFoulError(f'column {name}: row {i + 1}: {str(v)[:40]!r} is not '
-                                   '0/1 or true/false') from None
+        try:
+            out[i] = cell(v)
+        except (TypeError, ValueError, KeyError):
+            raise HpcFoulError(f'column {name}: row {i + 1}: {str(v)[:40]!r} is not '
+                               f'{expected}') from None
     return out
 
 
