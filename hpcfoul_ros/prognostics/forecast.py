@@ -27,7 +27,7 @@ import numpy as np
 
 from ..core.chain.kernel import ChainKernel
 from ..core.constants import N_DEPOSITION_STAGES
-from ..core.drivers.threshold import flights_to_threshold, wash_due
+from ..core.drivers.threshold import flights_to_threshold, schedule_array, wash_due
 from ..core.errors import HpcFoulError, check_range
 from ..core.units import MG_PER_KG
 from .engine_model import HpcFoulingPrognosticsModel
@@ -100,10 +100,7 @@ def forecast_cycles(kernel: ChainKernel, states: np.ndarray, future_dose_kg: flo
     """
     sched = None
     if schedule_kg is not None:
-        sched = np.asarray(schedule_kg, float).reshape(-1)
-        if sched.size == 0 or not np.all(np.isfinite(sched) & (sched >= 0.0)):
-            raise HpcFoulError('schedule_kg: outside the valid range [0, inf) (finite, '
-                               'at least one flight)')
+        sched = schedule_array('schedule_kg', schedule_kg)
         future_dose_kg = 1.0
     dose = np.broadcast_to(np.asarray(future_dose_kg, float), (np.shape(states)[0],))
     if not np.all(np.isfinite(dose) & (dose >= 0.0)):

@@ -13,6 +13,7 @@ scatter step flight by flight on their own (each flight draws).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +22,8 @@ from ..constants import N_DEPOSITION_STAGES
 from ..errors import HpcFoulError, check_range
 from .model import ChainModel, EngineState
 
-__all__ = ['HORIZON_FLIGHTS', 'cycles_to_threshold', 'flights_to_threshold', 'wash_due']
+__all__ = ['HORIZON_FLIGHTS', 'cycles_to_threshold', 'flights_to_threshold', 'schedule_array',
+           'wash_due']
 
 # Horizon of the deterministic search [flights]: beyond it the answer is ``inf``. At 4
 # flights a day 10,000,000 flights are ~6,800 years, so ``inf`` means "never" in practice;
@@ -38,6 +40,21 @@ def wash_due(delta_eta: np.ndarray | float, threshold_delta_eta: float) -> np.nd
     and ProgPy's ``threshold_met`` of the prognostics model test this predicate.
     """
     return np.asarray(delta_eta) <= -threshold_delta_eta
+
+
+def schedule_array(name: str, schedule: Any) -> np.ndarray:
+    """A dose schedule as a flat float array: at least one flight, each finite and >= 0.
+
+    Raises
+    ------
+    HpcFoulError
+        Naming ``name`` and the valid range.
+    """
+    sched = np.asarray(schedule, float).reshape(-1)
+    if sched.size == 0 or not np.all(np.isfinite(sched) & (sched >= 0.0)):
+        raise HpcFoulError(f'{name}: outside the valid range [0, inf) (finite, at least one '
+                           'flight)')
+    return sched
 
 
 def flights_to_threshold(kernel: ChainKernel, stator_kg: np.ndarray, rotor_kg: np.ndarray,
@@ -93,12 +110,7 @@ def flights_to_threshold(kernel: ChainKernel, stator_kg: np.ndarray, rotor_kg: n
     thr = check_range('threshold_delta_eta', threshold_delta_eta, 0.0, 1.0,
                       low_inclusive=False)
     horizon = int(check_range('horizon_flights', horizon_flights, 0.0))
-    sched = None
-    if schedule is not None:
-        sched = np.asarray(schedule, float).reshape(-1)
-        if sched.size == 0 or not np.all(np.isfinite(sched) & (sched >= 0.0)):
-            raise HpcFoulError('schedule: outside the valid range [0, inf) (finite, at '
-                               'least one flight)')
+    sched = None if schedule is None else schedule_array('schedule', schedule)
     out = np.full(n, math.inf)
     now = wash_due(kernel.delta_eta(s0, r0), thr)
     out[now] = 0.0
