@@ -217,3 +217,46 @@ def test_open_bag_then_columns_equals_its_samples():
         want = [_key(x) for x in open_bag(BAGS / name).samples()]
         chunks = flight_bag_columns(open_bag(BAGS / name, check=False))
         assert [_key(c.sample(i)) for c in chunks for i in range(len(c))] == want
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_rows_read_past_the_end_as_zeros(seed):
+    # bag.columns._rows copies only a zero-padded tail; the reference pads the whole
+    # buffer (what it did before) and gathers every window byte by byte.
+    from hpcfoul_ros.bag.columns import _rows
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 200))
+    b = rng.integers(0, 256, n, dtype=np.uint8)
+    width = int(rng.integers(1, 60))
+    at = rng.integers(0, n, int(rng.integers(0, 40)))
+    if seed % 2:
+        at = np.sort(at)
+    padded = np.concatenate([b, np.zeros(width, dtype=np.uint8)])
+    want = np.array([padded[a:a + width] for a in at.tolist()], dtype=np.uint8)
+    got = _rows(b, at, width)
+    assert got.shape == (at.size, width)
+    assert (got == want.reshape(at.size, width)).all()
+
+
+def test_index_listing_an_offset_twice_is_one_record(tmp_path):
+    # A MessageIndex per channel (each a sorted run), one offset listed by two of them:
+    # bag.columns._index_offsets gives every offset once, in order.
+    import struct
+
+    from hpcfoul_ros.bag.columns import _index_offsets
+    from hpcfoul_ros.bag.mcap_reader import Segment
+
+    records = b'\0' * 100
+    runs = [[0, 40, 80], [10, 40, 90], [20]]
+    index = b''
+    for channel, run in enumerate(runs):
+        entries = b''.join(struct.pack('<QQ', 1000 + off, off) for off in run)
+        body = struct.pack('<HI', channel, len(entries)) + entries
+        index += struct.pack('<BQ', 0x07, len(body)) + body
+    path = tmp_path / 'chunk.bin'
+    path.write_bytes(records + index)
+    seg = Segment(path, 0, len(records), '', len(records), 0, 0, 0)
+    with path.open('rb') as fh:
+        got = _index_offsets(fh, seg)
+    assert got.tolist() == sorted({off for run in runs for off in run})

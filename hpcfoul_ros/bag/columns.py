@@ -89,12 +89,16 @@ def _index_offsets(fh: BinaryIO, seg: Segment) -> np.ndarray | None:
         pos += 9 + length
     if not parts:
         return None
-    offsets = np.concatenate(parts)
-    if offsets.size and int(offsets.max()) >= seg.uncompressed_size:
+    # one sorted run per channel: a stable sort merges the runs; an offset listed twice
+    # is one record
+    offsets = np.sort(np.concatenate(parts), kind='stable')
+    if offsets.size and int(offsets[-1]) >= seg.uncompressed_size:
         return None
-    mark = np.zeros(seg.uncompressed_size, dtype=bool)
-    mark[offsets] = True  # sorted and unique without a sort
-    return np.flatnonzero(mark)
+    if offsets.size > 1:
+        fresh = offsets[1:] != offsets[:-1]
+        if not fresh.all():
+            offsets = offsets[np.concatenate(([True], fresh))]
+    return offsets
 
 
 def _definitions_only(buf: bytes, pos: int, end: int) -> bool:
@@ -110,24 +114,32 @@ def _definitions_only(buf: bytes, pos: int, end: int) -> bool:
 
 
 _ROW = 44        # record bytes read per message: header, ids, times, CDR header, value
-_PAD = _ROW + _STRING_WINDOW + 16
 
 
-def _padded(buf: bytes) -> np.ndarray:
-    """The chunk's bytes with zero padding, so fixed-width reads never run off the end."""
-    b = np.zeros(len(buf) + _PAD, dtype=np.uint8)
-    b[:len(buf)] = np.frombuffer(buf, dtype=np.uint8)
-    return b
+def _windows(b: np.ndarray, width: int) -> np.ndarray:
+    """Every ``width``-byte window of ``b`` as a read-only overlapping view."""
+    return as_strided(b, shape=(b.size - width + 1, width), strides=(1, 1), writeable=False)
 
 
 def _rows(b: np.ndarray, at: np.ndarray, width: int) -> np.ndarray:
-    """The ``width`` bytes from each byte offset ``at`` of the padded ``b``: (len(at), width).
+    """The ``width`` bytes from each byte offset ``at`` (``0 <= at < b.size``) of ``b``,
+    zeros past its end: (len(at), width).
 
-    One row copy per offset from an overlapping-window view (no per-byte index).
+    One row copy per offset from an overlapping-window view (no per-byte index); only the
+    last ``width`` bytes are copied into a zero-padded tail, not the whole chunk.
     """
-    windows = as_strided(b, shape=(b.size - width + 1, width), strides=(1, 1),
-                         writeable=False)
-    return windows[at]
+    lo = b.size - width + 1  # a window from here on runs off the end
+    over = np.flatnonzero(at >= lo)
+    if over.size == 0:
+        return _windows(b, width)[at]
+    lo = max(lo, 0)
+    tail = np.zeros(b.size - lo + width, dtype=np.uint8)
+    tail[:b.size - lo] = b[lo:]
+    if lo == 0:
+        return _windows(tail, width)[at]
+    rows = _windows(b, width)[np.minimum(at, lo - 1)]
+    rows[over] = _windows(tail, width)[at[over] - lo]
+    return rows
 
 
 #: A message record's fields at their byte offsets (after the 9-byte record header:
@@ -151,7 +163,7 @@ def _verified(buf: bytes, b: np.ndarray, offsets: np.ndarray | None, width: int 
               ) -> tuple[np.ndarray, np.ndarray] | None:
     """(offsets, their ``width``-byte record rows) if the offsets are all the message
     records of ``buf`` and tile it exactly (schema/channel records allowed between
-    them), else None. ``b``: the bytes as an array, padded when ``width`` > 9."""
+    them), else None. ``b``: the bytes as an array."""
     n = len(buf)
     if offsets is None:
         return None
@@ -210,7 +222,7 @@ def segment_columns(seg: Segment, buf: bytes, offsets: np.ndarray | None,
     BagError
         A corrupt record or payload (as :func:`~hpcfoul_ros.bag.reader.segment_items`).
     """
-    b = _padded(buf)
+    b = np.frombuffer(buf, dtype=np.uint8)
     got = _verified(buf, b, offsets)
     if got is None:
         return _fallback(seg, buf, wanted)
@@ -257,7 +269,7 @@ def segment_columns(seg: Segment, buf: bytes, offsets: np.ndarray | None,
                     & (k - 1 <= _STRING_WINDOW)).all():
                 return _fallback(seg, buf, wanted)
             width = max(int(k.max()) - 1, 1)
-            window = _rows(b, at[sel] + 39, width).copy()
+            window = _rows(b, at[sel] + 39, width)  # a copy: zeroed past each string
             window[np.arange(width) >= (k - 1)[:, None]] = 0
             key = np.concatenate([k.astype('<u4').view(np.uint8).reshape(-1, 4), window],
                                  axis=1)
