@@ -231,13 +231,16 @@ def chunk_effects(held: HeldState, config: Any, layer1: Any, environments: Any,
     phase_of = np.array([PHASE_INDEX.get(t, -1) for t in text] + [-1], dtype=np.intp)
     airport_of = np.array([layer1.airport_index.get(t, -1) for t in text] + [-1],
                           dtype=np.intp)
-    # --- validation (sample_rejection's rules, on whole columns)
-    is_text = tix >= 0
+    # --- validation (sample_rejection's rules, on whole columns): a number within its
+    # topic's range (False for NaN and strings), or a known phase or airport string on
+    # its own topic: text_ok[code, 1 + text index], column 0 for "no string"
     with np.errstate(invalid='ignore'):
-        ok = (number >= _LOW[code]) & (number <= _HIGH[code])  # False for NaN and strings
-    if is_text.any():
-        string_ok = np.where(code == _PHASE, phase_of[tix] >= 0, airport_of[tix] >= 0)
-        ok = np.where(is_text, string_ok & ((code == _PHASE) | (code == _AIRPORT)), ok)
+        ok = (number >= _LOW[code]) & (number <= _HIGH[code])
+    width = len(text) + 1
+    text_ok = np.zeros((_LOW.size, width), dtype=bool)
+    text_ok[_PHASE, 1:] = phase_of[:-1] >= 0
+    text_ok[_AIRPORT, 1:] = airport_of[:-1] >= 0
+    ok |= text_ok.ravel()[code.astype(np.intp) * width + (tix + 1)]
     last0 = held.last_stamp_ns
     if last0 is not None and int(stamps[0]) < last0:
         ok &= stamps >= last0
