@@ -17,6 +17,9 @@ same run:
 - columnar: :func:`hpcfoul_ros.bag.columns.iter_bag_columns` chunks through
   :meth:`EngineTracker.submit_chunk` (same numbers, checked here: cycles, rejected
   samples and the doses to 1e-12);
+- chunks: the same chunks decoded 20 at a time first, only the
+  :meth:`EngineTracker.submit_chunk` calls timed (the columnar rules' own cost, without
+  bag decoding: the code issue 22 item 1 changed);
 - replay: the ``hpcfoul replay BAG`` command path in-process (bag identity digest, the
   full framing check, decoding, Layers 1-4, the JSON summary), i.e. all layers;
 - node: ``fouling_node -p bag:=BAG`` as a subprocess (rclpy, diagnostics published as it
@@ -29,7 +32,7 @@ same run:
 
 Baseline: ``--baseline REV`` (default ``764902d~1``, the tree just before
 ``core/streaming/rules.py``) is extracted with ``git archive`` into a temporary directory
-(:mod:`baseline_tree`). The raw, per-sample, submit, columnar and replay paths run in a
+(:mod:`baseline_tree`). The raw, per-sample, submit, columnar, chunks and replay paths run in a
 fresh process per tree and repeat, interleaved (now, baseline, now, baseline, ...,
 ``--repeat N`` pairs); the best time of each is kept and the ratio now/baseline of the
 rates printed per path. Both trees must give the same cycles, rejections, gaps, samples
@@ -182,6 +185,27 @@ def columnar_replay(bag: Path) -> tuple[Any, int, tuple[float, float]]:
     return tracker, n, _since(t)
 
 
+def chunks_only(bag: Path, block: int = 20) -> tuple[Any, int, tuple[float, float]]:
+    """``EngineTracker.submit_chunk`` alone: chunks decoded ``block`` at a time, only the
+    calls (and the final state read) timed; (tracker, messages, (wall, CPU) s)."""
+    from hpcfoul_ros.bag.columns import iter_bag_columns
+
+    tracker = _tracker()
+    chunks = iter_bag_columns(bag)
+    n, wall, cpu = 0, 0.0, 0.0
+    while batch := list(itertools.islice(chunks, block)):
+        t = _clock()
+        for chunk in batch:
+            for _ in tracker.submit_chunk(chunk):
+                pass
+        dt = _since(t)
+        wall, cpu, n = wall + dt[0], cpu + dt[1], n + sum(len(c) for c in batch)
+    t = _clock()
+    tracker.to_dict()
+    dt = _since(t)
+    return tracker, n, (wall + dt[0], cpu + dt[1])
+
+
 def numbers(tracker: Any) -> dict[str, Any]:
     """What two runs must agree on: counters and every flight dose [mg]."""
     d = tracker.to_dict()
@@ -315,7 +339,7 @@ def _find_cycles(data: Any) -> int | None:
     return None
 
 
-PATHS = ('raw', 'per_sample', 'submit', 'columnar', 'replay')
+PATHS = ('raw', 'per_sample', 'submit', 'columnar', 'chunks', 'replay')
 
 
 def child(bag: Path, paths: list[str]) -> dict[str, Any]:
@@ -334,7 +358,7 @@ def child(bag: Path, paths: list[str]) -> dict[str, Any]:
             res['replay_rejected_samples'] = out.get('rejected_samples')
         else:
             run = {'per_sample': per_sample_replay, 'submit': submit_only,
-                   'columnar': columnar_replay}[name]
+                   'columnar': columnar_replay, 'chunks': chunks_only}[name]
             tracker, n, t = run(bag)
             got = numbers(tracker)
             del tracker
@@ -439,13 +463,15 @@ def main(argv: list[str] | None = None) -> int:
     if n_msgs != n_raw:
         print(f'message counts differ: replay {n_msgs}, rosbags {n_raw}', file=sys.stderr)
     print(f'raw rosbags {rate["raw"]:.3g}/s; per-sample {rate["per_sample"]:.3g}/s; submit '
-          f'alone {rate["submit"]:.3g}/s; columnar {rate["columnar"]:.3g}/s; hpcfoul replay '
+          f'alone {rate["submit"]:.3g}/s; columnar {rate["columnar"]:.3g}/s (chunks alone '
+          f'{rate["chunks"]:.3g}/s); hpcfoul replay '
           f'{rate["replay"]:.3g}/s ({rate["replay"] / rate["raw"]:.1f}x raw); '
           f'{now["replay_cycles"]} cycles', file=sys.stderr)
     result: dict[str, Any] = {
         'raw_samples_per_s': rate['raw'], 'per_sample_samples_per_s': rate['per_sample'],
         'submit_samples_per_s': rate['submit'],
-        'columnar_samples_per_s': rate['columnar'], 'replay_samples_per_s': rate['replay'],
+        'columnar_samples_per_s': rate['columnar'], 'chunks_samples_per_s': rate['chunks'],
+        'replay_samples_per_s': rate['replay'],
         'ratio': rate['replay'] / rate['raw'],
         'columnar_ratio': rate['columnar'] / rate['raw'],
         'replay_vs_per_sample': rate['replay'] / rate['per_sample'],
