@@ -237,6 +237,7 @@ def test_rows_read_past_the_end_as_zeros(seed):
     got = _rows(b, at, width)
     assert got.shape == (at.size, width)
     assert (got == want.reshape(at.size, width)).all()
+    assert _rows(b, at[:0], n + width).shape == (0, n + width)  # no offset, short buffer
 
 
 def test_index_listing_an_offset_twice_is_one_record(tmp_path):

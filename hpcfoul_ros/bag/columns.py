@@ -130,7 +130,7 @@ def _rows(b: np.ndarray, at: np.ndarray, width: int) -> np.ndarray:
     """
     lo = b.size - width + 1  # a window from here on runs off the end
     over = np.flatnonzero(at >= lo)
-    if over.size == 0:
+    if over.size == 0 and lo > 0:
         return _windows(b, width)[at]
     lo = max(lo, 0)
     tail = np.zeros(b.size - lo + width, dtype=np.uint8)
