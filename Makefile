@@ -41,6 +41,7 @@ bench: setup
 	$(PY) bench/bench_prognostics.py
 	$(PY) bench/bench_fleet_replay.py
 	$(PY) bench/bench_import.py
+	$(PY) bench/bench_writer.py
 
 # The long studies at full size: every test reading HPCFOUL_STRESS (docs/testing.md).
 stress: setup

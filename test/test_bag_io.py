@@ -36,6 +36,7 @@ from hpcfoul_ros.core.chain.environment import default_environments
 from hpcfoul_ros.core.chain.flight_profile import default_flight_profile
 from hpcfoul_ros.core.data.flight_synthesis import parse_start, synthesize_flights
 from hpcfoul_ros.core.errors import HpcFoulError
+from test.rosbags_reference import rosbags_message_by_message
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 # docs/design.md s.5: the node's input types.
@@ -504,29 +505,6 @@ def test_roundtrip_property_against_rosbags():
     check()
 
 
-def _stock_rosbags_bag(path: Path, messages, names: dict[str, str], compress: bool) -> Path:
-    """The same bag written message by message by rosbags' own Writer and MCAP storage."""
-    from rosbags.rosbag2 import CompressionFormat, CompressionMode
-
-    from hpcfoul_ros.bag import TOPIC_TYPES, jazzy_msgdef, qos_profile
-    from hpcfoul_ros.bag.cdr import ENCODERS
-
-    w = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-    if compress:
-        w.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-    w.open()
-    conns = {}
-    for logical, t, value in messages:
-        typ = TOPIC_TYPES[logical]
-        if logical not in conns:
-            msgdef, rihs = jazzy_msgdef(typ)
-            conns[logical] = w.add_connection(names[logical], typ, msgdef=msgdef, rihs01=rihs,
-                                              offered_qos_profiles=[qos_profile()])
-        w.write(conns[logical], t, ENCODERS[typ](value))
-    w.close()
-    return path
-
-
 @pytest.mark.parametrize('seed', range(4))
 def test_block_writer_bytes_match_rosbags_message_by_message(tmp_path, seed):
     # The flight writer writes whole blocks (issue 21 item 6); its files must be the ones
@@ -540,7 +518,7 @@ def test_block_writer_bytes_match_rosbags_message_by_message(tmp_path, seed):
     compress = seed % 2 == 1
     names = {k: (f'/engine{seed}/{k}' if seed == 3 else v) for k, v in DEFAULT_TOPIC_MAP.items()}
     messages = list(streams.messages())
-    ref = _stock_rosbags_bag(tmp_path / 'ref' / 'bag', messages, names, compress)
+    ref = rosbags_message_by_message(tmp_path / 'ref' / 'bag', messages, names, compress)
     def streams_in_blocks(w):
         w.BLOCK = 4099  # several blocks, each with every topic's rows as one range
         w.write_streams(streams, names)

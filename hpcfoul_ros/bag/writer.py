@@ -8,8 +8,9 @@ channel metadata.
 Messages go to the MCAP file a block at a time: rosbags' MCAP storage writer with its
 message write and chunk close done on numpy arrays (:class:`_BlockMcap`), the same
 records, chunk boundaries (a chunk closes once it passes 1 MiB) and indexes byte for
-byte as rosbags writes message by message, about 40x faster (issue 21 item 6). Every
-write of this module goes through it, one message or a whole flight.
+byte as rosbags writes message by message (issue 21 item 6), in 1/5 to 1/8 of its CPU
+time (``bench/bench_writer.py``, docs/performance.md). Every write of this module goes
+through it, one message or a whole flight.
 """
 
 from __future__ import annotations
