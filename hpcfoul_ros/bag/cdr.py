@@ -23,6 +23,7 @@ __all__ = [
     'KIND_STRING',
     'MSG_KINDS',
     'STR_LE',
+    'byte_windows',
     'decode_payload',
     'encode_column',
     'encode_float32',
@@ -44,6 +45,13 @@ _STR_BE = struct.Struct('>2x2xI')
 #: Little-endian CDR encapsulation id (bytes ``00 01``) read as a little-endian uint16.
 CDR_LE = 0x0100
 _U32 = struct.Struct('<I')
+
+
+def byte_windows(buf: np.ndarray, width: int) -> np.ndarray:
+    """Every ``width``-byte window of the uint8 array ``buf`` (window i starts at byte i), as
+    one ``V{width}`` item each: a view (writeable if ``buf`` is), so a gather or scatter
+    moves whole payloads or records. ``buf.size >= width``."""
+    return np.ndarray((buf.size - width + 1,), dtype=f'V{width}', buffer=buf, strides=(1,))
 
 
 def encode_string(text: str) -> bytes:

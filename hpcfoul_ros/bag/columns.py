@@ -33,11 +33,10 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
-from numpy.lib.stride_tricks import as_strided
 
 from ..core.errors import BagError, BagOSError
 from ..core.streaming.columnar import TOPIC_CODES, SampleColumns
-from .cdr import KIND_FLOAT32, KIND_FLOAT64, KIND_STRING
+from .cdr import KIND_FLOAT32, KIND_FLOAT64, KIND_STRING, byte_windows
 from .layout import resolve_bag
 from .mcap_reader import RECORD_HEADER, McapFile, Segment, count_records, read_segment
 from .reader import FlightBag, check_totals, mcap_structures, segment_items
@@ -116,30 +115,28 @@ def _definitions_only(buf: bytes, pos: int, end: int) -> bool:
 _ROW = 44        # record bytes read per message: header, ids, times, CDR header, value
 
 
-def _windows(b: np.ndarray, width: int) -> np.ndarray:
-    """Every ``width``-byte window of ``b`` as a read-only overlapping view."""
-    return as_strided(b, shape=(b.size - width + 1, width), strides=(1, 1), writeable=False)
-
-
 def _rows(b: np.ndarray, at: np.ndarray, width: int) -> np.ndarray:
     """The ``width`` bytes from each byte offset ``at`` (``0 <= at < b.size``) of ``b``,
     zeros past its end: (len(at), width).
 
-    One row copy per offset from an overlapping-window view (no per-byte index); only the
-    last ``width`` bytes are copied into a zero-padded tail, not the whole chunk.
+    One row copy per offset from the overlapping byte windows
+    (:func:`~hpcfoul_ros.bag.cdr.byte_windows`, no per-byte index); only the last ``width``
+    bytes are copied into a zero-padded tail, not the whole chunk.
     """
     lo = b.size - width + 1  # a window from here on runs off the end
     over = np.flatnonzero(at >= lo)
     if over.size == 0 and lo > 0:
-        return _windows(b, width)[at]
-    lo = max(lo, 0)
-    tail = np.zeros(b.size - lo + width, dtype=np.uint8)
-    tail[:b.size - lo] = b[lo:]
-    if lo == 0:
-        return _windows(tail, width)[at]
-    rows = _windows(b, width)[np.minimum(at, lo - 1)]
-    rows[over] = _windows(tail, width)[at[over] - lo]
-    return rows
+        rows = byte_windows(b, width)[at]
+    else:
+        lo = max(lo, 0)
+        tail = np.zeros(b.size - lo + width, dtype=np.uint8)
+        tail[:b.size - lo] = b[lo:]
+        if lo == 0:
+            rows = byte_windows(tail, width)[at]
+        else:
+            rows = byte_windows(b, width)[np.minimum(at, lo - 1)]
+            rows[over] = byte_windows(tail, width)[at[over] - lo]
+    return rows.view(np.uint8).reshape(at.size, width)
 
 
 #: A message record's fields at their byte offsets (after the 9-byte record header:

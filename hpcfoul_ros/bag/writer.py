@@ -8,7 +8,7 @@ channel metadata.
 Messages go to the MCAP file a block at a time: rosbags' MCAP storage writer with its
 message write and chunk close done on numpy arrays (:class:`_BlockMcap`), the same
 records, chunk boundaries (a chunk closes once it passes 1 MiB) and indexes byte for
-byte as rosbags writes message by message (issue 21 item 6), in 1/5 to 1/8 of its CPU
+byte as rosbags writes message by message (issue 21 item 6), in 1/4 to 1/8 of its CPU
 time (``bench/bench_writer.py``, docs/performance.md). Every write of this module goes
 through it, one message or a whole flight.
 """
@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import BagError, BagOSError
-from .cdr import encode_column
+from .cdr import byte_windows, encode_column
 from .topics import DEFAULT_TOPIC_MAP, TOPIC_TYPES, norm_topic
 
 __all__ = ['BagWriter', 'FlightBagWriter', 'jazzy_msgdef', 'qos_profile', 'single_mcap']
@@ -80,18 +80,13 @@ _CHUNK_LIMIT = 2**20  # rosbags closes a chunk after the message that passes 1 M
 _INDEX_ENTRY = np.dtype([('log_time', '<u8'), ('offset', '<u8')])
 
 
-def _windows(buf: np.ndarray, width: int) -> np.ndarray:
-    """Every ``width``-byte window of the uint8 array ``buf`` (window i starts at byte i), as
-    one ``V{width}`` item each: a view, so a gather or scatter moves whole payloads."""
-    return np.ndarray((buf.size - width + 1,), dtype=f'V{width}', buffer=buf, strides=(1,))
-
-
 def _records(stamp: np.ndarray, data: np.ndarray, start: np.ndarray, size: np.ndarray,
-             ) -> tuple[np.ndarray, np.ndarray]:
-    """MCAP Message records of every message k, one after the other, and each one's size:
-    the header (channel id 0, set by :meth:`_BlockMcap.write_block`) then the payload
-    ``data[start[k]:start[k] + size[k]]``. Built per payload size as numpy records (header
-    and payload of one size are one record type), so no per-byte index is made."""
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """MCAP Message records of every message k, one after the other, and each one's byte
+    offset in them and size: the header (channel id 0, set by
+    :meth:`_BlockMcap.write_block`) then the payload ``data[start[k]:start[k] + size[k]]``.
+    Built per payload size as numpy records (header and payload of one size are one record
+    type), so no per-byte index is made."""
     hsize = _MSG_HEADER.itemsize
     rec = size.astype(np.int64) + hsize
     at = np.zeros(rec.size, dtype=np.int64)
@@ -107,9 +102,9 @@ def _records(stamp: np.ndarray, data: np.ndarray, start: np.ndarray, size: np.nd
         r['h']['log_time'] = stamp[pick]
         r['h']['publish_time'] = stamp[pick]
         if width:
-            r['p'] = _windows(data, width)[start[pick]]
-        _windows(out, width + hsize)[at[pick]] = r.view(f'V{width + hsize}')
-    return out, rec
+            r['p'] = byte_windows(data, width)[start[pick]]
+        byte_windows(out, width + hsize)[at[pick]] = r.view(f'V{width + hsize}')
+    return out, at, rec
 
 
 def _block_storage() -> Any:
@@ -133,10 +128,9 @@ def _block_storage() -> Any:
 
         def write(self, connection: Any, timestamp: int, data: bytes | memoryview) -> None:
             buf = np.frombuffer(bytes(data), dtype=np.uint8)
-            out, rec = _records(np.array([timestamp]), buf, np.zeros(1, np.int64),
-                                np.array([buf.size]))
-            self.write_block(np.array([connection.id]), np.array([timestamp]), out,
-                             np.zeros(1, np.int64), rec)
+            out, at, rec = _records(np.array([timestamp]), buf, np.zeros(1, np.int64),
+                                    np.array([buf.size]))
+            self.write_block(np.array([connection.id]), np.array([timestamp]), out, at, rec)
 
         def write_block(self, channel: np.ndarray, stamp: np.ndarray, out: np.ndarray,
                         at: np.ndarray, rec: np.ndarray) -> None:
@@ -363,9 +357,7 @@ class FlightBagWriter(BagWriter):
             size[pick] = col_size[row[pick]]
             parts.append(data)
             base += data.size
-        out, rec = _records(stamp, np.concatenate(parts), start, size)
-        at = np.zeros(n, dtype=np.int64)
-        np.cumsum(rec[:-1], out=at[1:])
+        out, at, rec = _records(stamp, np.concatenate(parts), start, size)
         ids, first = np.unique(which, return_index=True)
         cuts = sorted(zip(first.tolist(), ids.tolist()))
         conn_id = np.zeros(len(topics), dtype=np.int64)
