@@ -128,11 +128,12 @@ def flights_to_threshold(kernel: ChainKernel, stator_kg: np.ndarray, rotor_kg: n
     return out
 
 
-def _cumulative(sched: np.ndarray | None, k: np.ndarray) -> np.ndarray:
-    """Summed schedule factor of flights 1..k (k itself without a schedule) [-]."""
-    if sched is None:
+def _cumulative(sched: np.ndarray | None, csum: np.ndarray | None, k: np.ndarray,
+                ) -> np.ndarray:
+    """Summed schedule factor of flights 1..k (k itself without a schedule) [-];
+    ``csum``: 0 then the running sum of ``sched``."""
+    if sched is None or csum is None:
         return k.astype(float)
-    csum = np.concatenate(([0.0], np.cumsum(sched)))
     size = sched.size
     return np.where(k <= size, csum[np.minimum(k, size)], csum[size] + (k - size) * sched[-1])
 
@@ -140,13 +141,15 @@ def _cumulative(sched: np.ndarray | None, k: np.ndarray) -> np.ndarray:
 def _bracket(kernel: ChainKernel, s0: np.ndarray, r0: np.ndarray, dose: np.ndarray,
             thr: float, horizon: int, sched: np.ndarray | None) -> np.ndarray:
     n = dose.size
+    csum = None if sched is None else np.concatenate(([0.0], np.cumsum(sched)))
 
     def due_after(rows: np.ndarray, k: np.ndarray) -> np.ndarray:
         """(len(rows), m) bool: row ``rows[i]`` due after ``k[i, j]`` flights."""
         m = k.shape[1]
         s = np.repeat(s0[:, rows], m, axis=1)
         r = np.repeat(r0[:, rows], m, axis=1)
-        total = np.ascontiguousarray((dose[rows, None] * _cumulative(sched, k)).reshape(-1))
+        total = np.ascontiguousarray((dose[rows, None] * _cumulative(sched, csum, k))
+                                     .reshape(-1))
         kernel.step(s, r, total)
         return wash_due(kernel.delta_eta(s, r), thr).reshape(rows.size, m)
 
