@@ -206,6 +206,26 @@ def test_parquet_text_columns_read_as_arrays_like_csv(capsys, tmp_path):
     assert a['dose_mg'] == b['dose_mg'] and len(a['dose_mg']) == 2
 
 
+def test_parquet_nulls_in_ascii_text_numbers_integers_and_booleans(tmp_path):
+    """Nulls read from the Arrow validity bitmaps (docs/design.md s.9 cell rules): an empty
+    text, NaN for a number, an integer or a boolean (1.0 / 0.0 otherwise), across row
+    groups; ASCII text takes the bytes path, which the non-ASCII case above does not."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    nan = float('nan')
+    table = pa.table({'s': ['ab', None, 'c', 'xyz', None, 'q'],
+                      'x': [1.5, None, 3.0, None, 5.0, 6.0],
+                      'i': pa.array([1, None, 3, 4, 5, None], pa.int32()),
+                      'b': [True, None, False, True, None, False]})
+    pq.write_table(table, tmp_path / 'n.parquet', row_group_size=4)
+    got = read_columns(tmp_path / 'n.parquet')
+    assert got['s'].tolist() == [b'ab', b'', b'c', b'xyz', b'', b'q']
+    np.testing.assert_array_equal(got['x'], [1.5, nan, 3.0, nan, 5.0, 6.0])
+    np.testing.assert_array_equal(got['i'], [1.0, nan, 3.0, 4.0, 5.0, nan])
+    np.testing.assert_array_equal(got['b'], [1.0, nan, 0.0, 1.0, nan, 0.0])
+
+
 def test_node_bag_replay_diagnostics_say_n1_estimated(capsys, tmp_path):
     """The node replaying an imported ADS-B bag: every flight-dose status says
     n1_estimated true (and phases_detected), its cycles equal `dose --trajectory`.

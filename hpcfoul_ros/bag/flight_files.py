@@ -113,14 +113,19 @@ def _arrow_numbers(col: Any, typ: Any, dtype: Any) -> tuple[np.ndarray, np.ndarr
     n, off = len(arr), arr.offset
     valid, data = arr.buffers()[:2]
     if pa.types.is_boolean(arr.type):
-        vals = np.unpackbits(np.frombuffer(data, dtype=np.uint8),
-                             bitorder='little')[off:off + n].astype(dtype)
+        vals = _bits(data, off, n).astype(dtype)
     else:
         vals = np.frombuffer(data, dtype=native or dtype, count=off + n)[off:].astype(dtype)
     if not arr.null_count:
         return vals, None
-    bits = np.unpackbits(np.frombuffer(valid, dtype=np.uint8), bitorder='little')
-    return vals, ~bits[off:off + n].astype(bool)
+    return vals, ~_bits(valid, off, n)
+
+
+def _bits(buffer: Any, offset: int, n: int) -> np.ndarray:
+    """Bits ``offset .. offset + n - 1`` of an Arrow bitmap buffer (values of a boolean
+    column, or validity: False for a null) as a bool array."""
+    return np.unpackbits(np.frombuffer(buffer, dtype=np.uint8),
+                         bitorder='little')[offset:offset + n].astype(bool)
 
 
 def _arrow_column(col: Any) -> Any:
@@ -174,9 +179,7 @@ def _arrow_text(col: Any) -> np.ndarray:
         chars[row, np.arange(raw.size) - np.repeat(offsets[:-1] - offsets[0], lengths)] = raw
     out = chars.view(f'S{width}').reshape(n)
     if arr.null_count:
-        bits = np.unpackbits(np.frombuffer(arr.buffers()[0], dtype=np.uint8),
-                             bitorder='little')[arr.offset:arr.offset + n]
-        out[bits == 0] = b''
+        out[~_bits(arr.buffers()[0], arr.offset, n)] = b''
     return out
 
 
