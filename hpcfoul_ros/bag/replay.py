@@ -52,13 +52,14 @@ is :func:`hpcfoul_ros.bag.bag_replay.replay_bag`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from ..core.drivers.model import FlightResult
+from ..core.streaming.tracker import submit_each
 from .replay_cursor import ReplayCursor, Sample
 
 __all__ = ['FlightRecord', 'ReplayDriver', 'ReplayOutcome', 'SampleChunk']
@@ -209,7 +210,8 @@ class ReplayDriver:
             self.pace(int(stamps[first]))
         out.applied += n - first
         fast = getattr(tr, 'submit_chunk', None)
-        touchdowns = fast(chunk, first) if fast is not None else self._submit_each(chunk, first)
+        touchdowns = fast(chunk, first) if fast is not None else \
+            submit_each(tr.submit, chunk, first)
         touched = False
         for index, result in touchdowns:
             touched = True
@@ -218,18 +220,6 @@ class ReplayDriver:
         if self.after is not None:
             self.after(int(stamps[-1]), touched)
 
-    def _submit_each(self, chunk: Any, first: int) -> Iterator[tuple[int, FlightResult]]:
-        submit = self.tracker.submit
-        topics, stamps, values = chunk.topics, chunk.stamps_ns, chunk.values
-        for i in range(first, len(stamps)):
-            result = submit(str(topics[i]), int(stamps[i]), _plain(values[i]))
-            if result is not None:
-                yield i, result
-
-
-def _plain(value: Any) -> Any:
-    item = getattr(value, 'item', None)  # numpy scalar -> Python scalar
-    return item() if callable(item) else value
 
 
 def _tail_at(stamps: Any, index: int, before: tuple[int | None, int]) -> tuple[int, int]:

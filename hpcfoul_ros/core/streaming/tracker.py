@@ -73,6 +73,7 @@ __all__ = [  # the settings names are re-exported from .settings
     'TRACKER_FIELDS',
     'EngineTracker',
     'TrackerConfig',
+    'submit_each',
     'validate_node_settings',
     'validate_tracker_config',
 ]
@@ -390,16 +391,7 @@ class EngineTracker:
                 if effect.touchdown_index is not None:
                     yield effect.touchdown_index, self._touchdown(self.last_stamp_ns)
             return
-        if isinstance(chunk, SampleColumns):
-            samples = (chunk.sample(i) for i in range(start, len(chunk)))
-        else:
-            topics, stamps, values = chunk.topics, chunk.stamps_ns, chunk.values
-            samples = ((str(topics[i]), int(stamps[i]), _plain(values[i]))
-                       for i in range(start, len(stamps)))
-        for i, sample in enumerate(samples, start):
-            result = self.submit(*sample)
-            if result is not None:
-                yield i, result
+        yield from submit_each(self.submit, chunk, start)
 
     def _apply(self, effect: Any) -> None:
         """Apply a :class:`~hpcfoul_ros.core.streaming.columnar.ChunkEffect`."""
@@ -497,6 +489,15 @@ class EngineTracker:
         return value
 
 
-def _plain(value: Any) -> Any:
-    item = getattr(value, 'item', None)  # numpy scalar -> Python scalar
-    return item() if callable(item) else value
+def submit_each(submit: Any, chunk: Any, start: int = 0,
+                ) -> Iterator[tuple[int, FlightResult]]:
+    """Feed ``chunk[start:]`` (``topics``, ``stamps_ns``, ``values``) to ``submit`` one
+    sample at a time; yield ``(index, FlightResult)`` at each touchdown (the per-sample
+    form of a chunk, numpy scalars as Python ones)."""
+    topics, stamps, values = chunk.topics, chunk.stamps_ns, chunk.values
+    for i in range(start, len(stamps)):
+        value = values[i]
+        item = getattr(value, 'item', None)  # numpy scalar -> Python scalar
+        result = submit(str(topics[i]), int(stamps[i]), item() if callable(item) else value)
+        if result is not None:
+            yield i, result
